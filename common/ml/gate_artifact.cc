@@ -51,8 +51,11 @@ std::vector<std::string> Notes(const GateSpec& spec) {
       notes.push_back("SVM: libsvm C-SVC RBF, balanced class weights, Platt-scaled probabilities (libsvm 5-fold).");
       break;
     case GateFamily::kSvmBagging:
-      notes.push_back("Bagged SVM: bootstrap members; CV labels by majority vote; probability = mean member "
-                      "Platt probability, threshold = mean member threshold.");
+      notes.push_back("Bagged SVM: scikit-learn BaggingClassifier(SVC(class_weight='balanced')): n_estimators "
+                      "members on int(max_samples * n) rows drawn with replacement, class weights from the whole "
+                      "training set; labels by vote (aggregation 'vote', SVC without probabilities) or by the mean "
+                      "Platt probability (aggregation 'probability'); probability = mean member Platt "
+                      "probability, threshold = mean member threshold (vote) or 0.5 (probability).");
       break;
     case GateFamily::kRf:
       notes.push_back("RF: xgboost random-forest mode (one round of num_parallel_tree trees, eta 1, row subsample, "

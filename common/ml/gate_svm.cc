@@ -5,11 +5,26 @@
 // Platt (A, B) are copied out; decision values are computed here with Eigen,
 // so prediction is thread-safe and exact after a save/load round trip.
 //
-// Bagged SVM: n_estimators SVMs on bootstrap samples (scikit-learn's
-// BaggingClassifier defaults: n samples drawn with replacement, all
-// features); the label is the majority vote (ties -> certain, as
-// scikit-learn's argmax), the probability the mean member probability and the
-// threshold the mean member threshold.
+// Bagged SVM: scikit-learn's BaggingClassifier(SVC(class_weight="balanced"))
+// (sklearn/ensemble/_bagging.py, 1.2):
+// - n_estimators members (default 10), each on int(max_samples * n) rows
+//   drawn with replacement (max_samples default 1.0), all features;
+// - SVC accepts sample_weight, so BaggingClassifier fits every member on the
+//   whole training set with weight = how often a row was drawn. For an SVM a
+//   row drawn k times is the same dual problem as k copies of it (only the
+//   sum of their alphas matters, bounded by k C), so we pass the copies to
+//   the stock libsvm (which has no per-row weights);
+// - SVC computes class_weight="balanced" from the y it is given, which is
+//   the whole training set, not the bootstrap: the members use the training
+//   set's class weights;
+// - aggregation "vote" (default): SVC(probability=False) has no
+//   predict_proba, so BaggingClassifier counts votes and predict takes the
+//   argmax (a 5-5 tie goes to class 0, certain). "probability": the members
+//   are SVC(probability=True) and predict is the argmax of the mean Platt
+//   probability. In both cases PredictProbability is the mean member
+//   probability (Platt when trained with probabilities).
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <mutex>
@@ -18,6 +33,7 @@
 #include <libsvm/svm.h>
 
 #include "common/ml/gate_families.h"
+#include "common/ml/rbf_kernel.h"
 
 namespace grace::ml::internal {
 namespace {
@@ -42,16 +58,11 @@ struct RbfSvm {
   bool has_platt = false;
   double platt_a = 0, platt_b = 0;  // P(uncertain) = 1 / (1 + exp(A f + B))
 
-  Eigen::VectorXd Decision(const Eigen::MatrixXd& x) const {
-    // ||x - s||^2 = ||x||^2 + ||s||^2 - 2 x.s
-    const Eigen::VectorXd xn = x.rowwise().squaredNorm();
-    const Eigen::RowVectorXd sn = support.rowwise().squaredNorm().transpose();
-    Eigen::MatrixXd d2 = -2.0 * x * support.transpose();
-    d2.colwise() += xn;
-    d2.rowwise() += sn;
-    const Eigen::MatrixXd k = (-gamma * d2.array().max(0.0)).exp().matrix();
-    return (k * coef).array() - rho;
-  }
+  RbfExpansion expansion;  // built from the fields above by Finish()
+
+  // After training or loading: the evaluator of the decision function.
+  void Finish() { expansion = RbfExpansion(support, coef, gamma, rho); }
+  Eigen::VectorXd Decision(const Eigen::MatrixXd& x) const { return expansion.Decision(x); }
   double Probability(double f) const {
     // libsvm's sigmoid_predict, in its numerically stable form.
     return has_platt ? Sigmoid(-(platt_a * f + platt_b)) : Sigmoid(f);
@@ -98,6 +109,7 @@ struct RbfSvm {
         platt_a = j["platt"].at(0).get<double>();
         platt_b = j["platt"].at(1).get<double>();
       }
+      Finish();
     } catch (const nlohmann::json::exception& e) {
       return InvalidArgument(std::string("svm payload: ") + e.what());
     }
@@ -112,8 +124,9 @@ struct SvmSettings {
   double cache_mb = 200;
 };
 
+// class_weight: per-class C multipliers (certain, uncertain).
 StatusOr<RbfSvm> TrainRbfSvm(const Eigen::MatrixXd& x, std::span<const int> y, const SvmSettings& s,
-                             const FitOptions& options) {
+                             const std::array<double, 2>& class_weight, const FitOptions& options) {
   static std::once_flag quiet;
   std::call_once(quiet, [] { svm_set_print_string_function(&Quiet); });
   const int n = static_cast<int>(x.rows());
@@ -137,9 +150,8 @@ StatusOr<RbfSvm> TrainRbfSvm(const Eigen::MatrixXd& x, std::span<const int> y, c
     const double var = (x.array() - x.mean()).square().mean();
     gamma = var > 0 ? 1.0 / (d * var) : 1.0;
   }
-  const std::array<double, 2> w = ClassWeights(y, options.balanced_class_weights);
   int weight_label[2] = {0, 1};
-  double weight[2] = {w[0], w[1]};
+  double weight[2] = {class_weight[0], class_weight[1]};
   svm_parameter param{};
   param.svm_type = C_SVC;
   param.kernel_type = RBF;
@@ -182,27 +194,40 @@ StatusOr<RbfSvm> TrainRbfSvm(const Eigen::MatrixXd& x, std::span<const int> y, c
     out.platt_b = sign * m->probB[0];
   }
   svm_free_and_destroy_model(&m);
+  out.Finish();
   return out;
 }
 
+enum class Aggregation { kVote, kProbability };
+
 class Svm final : public Classifier {
  public:
-  Svm(SvmSettings s, bool bagging, int estimators, double max_samples)
-      : settings_(s), bagging_(bagging), estimators_(estimators), max_samples_(max_samples) {}
+  Svm(SvmSettings s, bool bagging, int estimators, double max_samples, Aggregation aggregation)
+      : settings_(s),
+        bagging_(bagging),
+        estimators_(estimators),
+        max_samples_(max_samples),
+        aggregation_(aggregation) {}
   GateFamily family() const override { return bagging_ ? GateFamily::kSvmBagging : GateFamily::kSvm; }
 
   Status Fit(const Eigen::MatrixXd& x, std::span<const int> y, const FitOptions& options) override {
     members_.clear();
+    // Balanced weights from the rows given: for the bagged SVM that is the
+    // whole training set, as SVC inside BaggingClassifier sees it.
+    const std::array<double, 2> class_weight = ClassWeights(y, options.balanced_class_weights);
     if (!bagging_) {
-      StatusOr<RbfSvm> m = TrainRbfSvm(x, y, settings_, options);
+      StatusOr<RbfSvm> m = TrainRbfSvm(x, y, settings_, class_weight, options);
       if (!m.ok()) return m.status();
       members_.push_back(std::move(*m));
       return Status::Ok();
     }
     std::mt19937_64 rng(options.seed ^ 0x62616767696e67ULL);
     const int n = static_cast<int>(x.rows());
-    const int draw = std::max(2, static_cast<int>(std::lround(max_samples_ * n)));
+    // int(max_samples * n) as BaggingClassifier, at least 2 rows.
+    const int draw = std::max(2, static_cast<int>(max_samples_ * n));
     std::uniform_int_distribution<int> pick(0, n - 1);
+    FitOptions member = options;
+    if (aggregation_ == Aggregation::kProbability) member.probability = true;
     for (int e = 0; e < estimators_; ++e) {
       Eigen::MatrixXd xb(draw, x.cols());
       std::vector<int> yb(draw);
@@ -213,13 +238,14 @@ class Svm final : public Classifier {
         yb[i] = y[r];
         ++count[yb[i]];
       }
-      if (count[0] == 0 || count[1] == 0) {  // one-class bootstrap: redraw
+      // A one-class bootstrap (scikit-learn's SVC would refuse it; with
+      // hundreds of rows of each class it does not happen): redraw.
+      if (count[0] == 0 || count[1] == 0) {
         --e;
         continue;
       }
-      FitOptions member = options;
       member.seed = options.seed + 7919ULL * (e + 1);
-      StatusOr<RbfSvm> m = TrainRbfSvm(xb, yb, settings_, member);
+      StatusOr<RbfSvm> m = TrainRbfSvm(xb, yb, settings_, class_weight, member);
       if (!m.ok()) return m.status();
       members_.push_back(std::move(*m));
     }
@@ -227,9 +253,15 @@ class Svm final : public Classifier {
   }
 
   std::vector<int> PredictLabel(const Eigen::MatrixXd& x) const override {
+    std::vector<int> out(x.rows());
+    if (aggregation_ == Aggregation::kProbability) {
+      // argmax of the mean probability; a tie goes to class 0.
+      const std::vector<double> p = PredictProbability(x);
+      for (size_t i = 0; i < p.size(); ++i) out[i] = p[i] > 0.5 ? 1 : 0;
+      return out;
+    }
     Eigen::VectorXi votes = Eigen::VectorXi::Zero(x.rows());
     for (const RbfSvm& m : members_) votes += (m.Decision(x).array() > 0).cast<int>().matrix();
-    std::vector<int> out(x.rows());
     for (Eigen::Index i = 0; i < x.rows(); ++i) out[i] = 2 * votes[i] > static_cast<int>(members_.size()) ? 1 : 0;
     return out;
   }
@@ -244,6 +276,7 @@ class Svm final : public Classifier {
   }
 
   double ProbabilityThreshold() const override {
+    if (aggregation_ == Aggregation::kProbability) return 0.5;
     double t = 0;
     for (const RbfSvm& m : members_) t += m.Threshold() / members_.size();
     return t;
@@ -275,6 +308,7 @@ class Svm final : public Classifier {
   bool bagging_;
   int estimators_;
   double max_samples_;
+  Aggregation aggregation_;
   std::vector<RbfSvm> members_;
 };
 
@@ -288,12 +322,17 @@ StatusOr<std::unique_ptr<Classifier>> MakeSvm(const HyperParams& params, bool ba
   s.tolerance = r.Number("tol", 1e-3, 1e-12, 1.0);
   int estimators = 1;
   double max_samples = 1.0;
+  Aggregation aggregation = Aggregation::kVote;
   if (bagging) {
+    // scikit-learn's BaggingClassifier defaults.
     estimators = r.Integer("n_estimators", 10, 1, 1000);
     max_samples = r.Number("max_samples", 1.0, 0.05, 1.0);
+    static constexpr const char* kAggregations[] = {"vote", "probability"};
+    aggregation = r.String("aggregation", "vote", kAggregations) == "probability" ? Aggregation::kProbability
+                                                                                   : Aggregation::kVote;
   }
   GRACE_RETURN_IF_ERROR(r.Finish());
-  return std::unique_ptr<Classifier>(new Svm(s, bagging, estimators, max_samples));
+  return std::unique_ptr<Classifier>(new Svm(s, bagging, estimators, max_samples, aggregation));
 }
 
 }  // namespace grace::ml::internal
