@@ -1,9 +1,14 @@
 // Multi-layer perceptron classifier in Eigen, following scikit-learn's
-// MLPClassifier defaults: ReLU hidden layers, one logistic output unit with
-// log loss, Glorot-uniform initialisation, Adam (beta 0.9 / 0.999, eps 1e-8),
-// L2 penalty alpha / 2 * ||W||^2 / batch, mini-batches of min(200, n)
-// shuffled every epoch, at most max_iter epochs, stop when the epoch's
-// training loss has not improved by tol for n_iter_no_change epochs.
+// MLPClassifier defaults (sklearn/neural_network/_multilayer_perceptron.py,
+// 1.2): ReLU hidden layers, one logistic output unit with log loss (clipped
+// at machine epsilon), Glorot-uniform initialisation of weights and biases
+// with bound sqrt(6 / (fan_in + fan_out)) for every layer (scikit-learn picks
+// the factor from the hidden activation, so the output layer gets 6 too),
+// Adam (beta 0.9 / 0.999, eps 1e-8), L2 penalty alpha / 2 * ||W||^2 / batch,
+// mini-batches of min(200, n) shuffled every epoch, at most max_iter epochs
+// (200), no early stopping; training stops once the epoch's training loss
+// has failed to improve on the best by tol for MORE than n_iter_no_change
+// (10) epochs in a row, i.e. after 11 such epochs, as scikit-learn.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -42,7 +47,7 @@ class Mlp final : public Classifier {
     w_.assign(layers, Matrix());
     b_.assign(layers, Eigen::RowVectorXd());
     for (size_t l = 0; l < layers; ++l) {
-      const double factor = l + 1 == layers ? 2.0 : 6.0;  // logistic output: scikit-learn uses 2
+      const double factor = 6.0;  // scikit-learn: 2 only when the hidden activation is logistic
       const double bound = std::sqrt(factor / (sizes[l] + sizes[l + 1]));
       std::uniform_real_distribution<double> u(-bound, bound);
       w_[l].resize(sizes[l], sizes[l + 1]);
@@ -80,7 +85,8 @@ class Mlp final : public Classifier {
         // Log loss (clipped as scikit-learn) + L2 penalty.
         double loss = 0;
         for (int i = 0; i < m; ++i) {
-          const double pi = std::clamp(p[i], 1e-10, 1 - 1e-10);
+          constexpr double kEps = std::numeric_limits<double>::epsilon();
+          const double pi = std::clamp(p[i], kEps, 1 - kEps);
           loss -= target[i] * std::log(pi) + (1 - target[i]) * std::log(1 - pi);
         }
         loss /= m;
@@ -109,7 +115,7 @@ class Mlp final : public Classifier {
       epoch_loss /= n;
       if (!std::isfinite(epoch_loss)) return Internal("mlp training diverged (loss not finite)");
       if (epoch_loss > best_loss - s_.tol) {
-        if (++no_improvement >= s_.n_iter_no_change) break;
+        if (++no_improvement > s_.n_iter_no_change) break;
       } else {
         no_improvement = 0;
       }
