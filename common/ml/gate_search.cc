@@ -26,10 +26,13 @@ class Sampler {
 };
 
 // Families keep the same draws for the same seed even if other families
-// change: each has its own stream.
+// change: each has its own stream. The bagged SVM is the SVM row's variant
+// (as Ov rows are of theirs), so it shares the SVM's stream and draws the
+// same C and gamma: the two rows differ only by the bagging.
 uint64_t FamilySeed(GateFamily family, uint64_t seed) {
+  const GateFamily stream = family == GateFamily::kSvmBagging ? GateFamily::kSvm : family;
   uint64_t h = 1469598103934665603ULL;
-  for (char c : GateFamilyName(family)) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ULL;
+  for (char c : GateFamilyName(stream)) h = (h ^ static_cast<unsigned char>(c)) * 1099511628211ULL;
   return h ^ (seed * 0x9e3779b97f4a7c15ULL);
 }
 
@@ -39,11 +42,14 @@ HyperParams Draw(GateFamily family, Sampler& s) {
       return {{"C", s.LogUniform(1e-3, 1e2)}};
     case GateFamily::kSvm:
       return {{"C", s.LogUniform(1e-1, 1e2)}, {"gamma", s.LogUniform(3e-3, 1e-1)}};
-    case GateFamily::kSvmBagging:
-      return {{"C", s.LogUniform(1e-1, 1e2)},
-              {"gamma", s.LogUniform(3e-3, 1e-1)},
-              {"n_estimators", 10},
-              {"max_samples", s.Uniform(0.5, 1.0)}};
+    case GateFamily::kSvmBagging: {
+      // The SVM's draws (same stream, same order), and BaggingClassifier's
+      // defaults for what the paper does not mention.
+      HyperParams p = Draw(GateFamily::kSvm, s);
+      p["n_estimators"] = 10;
+      p["max_samples"] = 1.0;
+      return p;
+    }
     case GateFamily::kRf:
       return {{"n_estimators", s.Integer(100, 300)},
               {"max_depth", s.Integer(3, 12)},
@@ -78,9 +84,9 @@ int DefaultCandidateCount(GateFamily family) {
   switch (family) {
     case GateFamily::kLr:
     case GateFamily::kSvm:
+    case GateFamily::kSvmBagging:  // the SVM's candidates
     case GateFamily::kKnn:
       return 30;
-    case GateFamily::kSvmBagging:
     case GateFamily::kRf:
     case GateFamily::kGb:
       return 12;
@@ -106,10 +112,11 @@ nlohmann::json SearchSpaceDescription(GateFamily family) {
       return {{"C", "loguniform(0.1, 100)"},
               {"gamma", "loguniform(0.003, 0.1), around scikit-learn's gamma='scale' = 1/29 for 29 standardised features"}};
     case GateFamily::kSvmBagging:
-      return {{"C", "loguniform(0.1, 100)"},
-              {"gamma", "loguniform(0.003, 0.1)"},
-              {"n_estimators", "10 (fixed)"},
-              {"max_samples", "uniform(0.5, 1.0), share of rows per bootstrap"}};
+      return {{"C", "loguniform(0.1, 100), the same draws as svm"},
+              {"gamma", "loguniform(0.003, 0.1), the same draws as svm"},
+              {"n_estimators", "10 (fixed, BaggingClassifier default)"},
+              {"max_samples", "1.0 (fixed, BaggingClassifier default: n rows drawn with replacement)"},
+              {"aggregation", "vote (fixed: SVC(probability=False) members, BaggingClassifier counts votes)"}};
     case GateFamily::kRf:
       return {{"n_estimators", "randint[100, 300]"},
               {"max_depth", "randint[3, 12]"},

@@ -15,7 +15,8 @@
 namespace grace::ml {
 
 // Candidates per family when the caller does not say:
-// lr 30, svm 30, svm_bagging 12, rf 12, gb 12, knn 30, mlp 10.
+// lr 30, svm 30, svm_bagging 30 (the svm candidates, bagged), rf 12, gb 12,
+// knn 30, mlp 10.
 int DefaultCandidateCount(GateFamily family);
 
 // `count` candidates drawn from the family's distributions with a
