@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "common/ml/classification_metrics.h"
+#include "common/ml/gate_search.h"
 
 namespace grace::ml {
 namespace {
@@ -152,6 +153,99 @@ TEST(GateModelTest, SpecNames) {
   EXPECT_TRUE(s->oversample);
   EXPECT_TRUE(ParseGateFamily("svm-bagging").ok());
   EXPECT_FALSE(ParseGateFamily("tree").ok());
+}
+
+
+// BaggingClassifier(SVC(probability=True)): labels are the argmax of the mean
+// member probability, so they agree with P >= threshold (0.5) exactly.
+TEST(GateModelTest, BaggedSvmProbabilityAggregationLabelsAreMeanProbabilityArgmax) {
+  Eigen::MatrixXd x, xt;
+  std::vector<int> y, yt;
+  ToyData(6, &x, &y);
+  ToyData(7, &xt, &yt);
+  // Overlapping classes so that some rows are near the boundary.
+  xt.col(0).array() *= 0.2;
+  FitOptions fit;
+  fit.seed = 5;
+  fit.balanced_class_weights = true;
+  const HyperParams params = {{"C", 1.0}, {"gamma", 0.1}, {"n_estimators", 5}, {"aggregation", "probability"}};
+  StatusOr<GateModel> m = GateModel::Fit({GateFamily::kSvmBagging, false}, params, x, y, fit);
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  EXPECT_EQ(m->threshold(), 0.5);
+  const std::vector<double> p = m->PredictProbability(xt);
+  const std::vector<int> labels = m->PredictLabel(xt);
+  for (size_t i = 0; i < p.size(); ++i) EXPECT_EQ(labels[i], p[i] > 0.5 ? 1 : 0) << "row " << i << " p " << p[i];
+  EXPECT_GE(BalancedAccuracy(Confusion(y, m->PredictLabel(x))), 0.95);
+  // Round trip keeps the aggregation.
+  StatusOr<GateModel> loaded = GateModel::FromJson(nlohmann::json::parse(m->ToJson().dump()), 6);
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  EXPECT_EQ(loaded->PredictLabel(xt), labels);
+  EXPECT_EQ(loaded->threshold(), 0.5);
+}
+
+// Vote (BaggingClassifier over SVC(probability=False), scikit-learn's
+// default) is what a bagged SVM without an "aggregation" key does; unknown
+// aggregations and an aggregation on the plain SVM are refused.
+TEST(GateModelTest, BaggedSvmVoteIsTheDefaultAggregation) {
+  Eigen::MatrixXd x;
+  std::vector<int> y;
+  ToyData(8, &x, &y);
+  FitOptions fit;
+  fit.seed = 2;
+  fit.balanced_class_weights = true;
+  const HyperParams vote = {{"C", 1.0}, {"gamma", 0.1}, {"n_estimators", 3}};
+  HyperParams explicit_vote = vote;
+  explicit_vote["aggregation"] = "vote";
+  StatusOr<GateModel> a = GateModel::Fit({GateFamily::kSvmBagging, false}, vote, x, y, fit);
+  StatusOr<GateModel> b = GateModel::Fit({GateFamily::kSvmBagging, false}, explicit_vote, x, y, fit);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->PredictLabel(x), b->PredictLabel(x));
+  EXPECT_EQ(a->PredictProbability(x), b->PredictProbability(x));
+  StatusOr<std::unique_ptr<Classifier>> bad =
+      MakeClassifier(GateFamily::kSvmBagging, {{"aggregation", "mean"}});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("aggregation"), std::string::npos) << bad.status().message();
+  // A plain SVM has no aggregation.
+  EXPECT_FALSE(MakeClassifier(GateFamily::kSvm, {{"aggregation", "vote"}}).ok());
+}
+
+// The bagged SVM row searches the SVM row's candidates with
+// BaggingClassifier's defaults (10 members, max_samples 1.0).
+TEST(GateSearchTest, BaggedSvmSharesTheSvmCandidates) {
+  EXPECT_EQ(DefaultCandidateCount(GateFamily::kSvmBagging), DefaultCandidateCount(GateFamily::kSvm));
+  const std::vector<HyperParams> svm = SampleCandidates(GateFamily::kSvm, 8, 3);
+  const std::vector<HyperParams> bagged = SampleCandidates(GateFamily::kSvmBagging, 8, 3);
+  ASSERT_EQ(svm.size(), bagged.size());
+  for (size_t i = 0; i < svm.size(); ++i) {
+    EXPECT_EQ(bagged[i]["C"], svm[i]["C"]) << i;
+    EXPECT_EQ(bagged[i]["gamma"], svm[i]["gamma"]) << i;
+    EXPECT_EQ(bagged[i]["n_estimators"], 10) << i;
+    EXPECT_EQ(bagged[i]["max_samples"], 1.0) << i;
+  }
+  EXPECT_NE(SampleCandidates(GateFamily::kSvm, 8, 4)[0]["C"], svm[0]["C"]);
+}
+
+// scikit-learn's MLPClassifier stops when the training loss has not improved
+// by tol for MORE than n_iter_no_change epochs: with tol = 1 no epoch after
+// the first improves (the first epoch's loss is below 1 here and a log loss
+// is >= 0, so no epoch beats it by tol = 1),
+// so it trains 1 + (n_iter_no_change + 1) epochs.
+TEST(GateModelTest, MlpStopsAfterMoreThanNIterNoChangeEpochs) {
+  Eigen::MatrixXd x;
+  std::vector<int> y;
+  ToyData(9, &x, &y);
+  FitOptions fit;
+  fit.seed = 4;
+  auto probabilities = [&](int max_iter) {
+    const HyperParams p = {{"hidden_layer_sizes", {8}}, {"tol", 1.0}, {"n_iter_no_change", 3},
+                           {"max_iter", max_iter}, {"learning_rate_init", 0.01}};
+    StatusOr<GateModel> m = GateModel::Fit({GateFamily::kMlp, false}, p, x, y, fit);
+    EXPECT_TRUE(m.ok()) << m.status().ToString();
+    return m.ok() ? m->PredictProbability(x) : std::vector<double>{};
+  };
+  const std::vector<double> stopped = probabilities(200);
+  EXPECT_EQ(stopped, probabilities(5));   // 1 + (3 + 1) epochs
+  EXPECT_NE(stopped, probabilities(4));   // not after 1 + 3
 }
 
 }  // namespace
