@@ -17,3 +17,5 @@ if(EXISTS ${GRACE_DEBIAN_PYTHON} AND EXISTS ${GRACE_MANNERSDB_DIR}/not_normalliz
                    --work ${CMAKE_CURRENT_BINARY_DIR}/parity)
   set_tests_properties(ml_gate_sklearn_parity PROPERTIES TIMEOUT 600 LABELS "parity")
 endif()
+
+grace_add_test(ml_rbf_kernel_test SOURCES ${gate_test_dir}/rbf_kernel_test.cc LIBS grace_ml)
