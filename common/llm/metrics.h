@@ -26,8 +26,8 @@ class LlmMetrics {
  public:
   explicit LlmMetrics(std::shared_ptr<prometheus::Registry> registry, std::string backend = "");
 
-  void Lookup(Tier tier, LookupResult result) {
-    if (auto* c = lookups_[static_cast<int>(tier)][static_cast<int>(result)]) c->Increment();
+  void Lookup(Tier tier, LookupResult result, double count = 1) {
+    if (auto* c = lookups_[static_cast<int>(tier)][static_cast<int>(result)]) c->Increment(count);
   }
   // One backend HTTP request or replay/sim query, by final status code.
   void BackendRequest(StatusCode code, double seconds);

@@ -39,9 +39,10 @@ struct LlmScorer::Item {
   const core::Scene* scene;
   core::Action action;
   ActionScore* out;
-  Prompt prompt;
+  Prompt prompt;  // built only when the backend must be asked
   std::string cache_text;
   CacheKey key;
+  bool has_prompt = false;
 };
 
 StatusOr<std::unique_ptr<LlmScorer>> LlmScorer::Create(const ScorerConfig& config,
@@ -66,6 +67,8 @@ StatusOr<std::unique_ptr<LlmScorer>> LlmScorer::Create(const ScorerConfig& confi
   s->metrics_ = std::make_shared<LlmMetrics>(std::move(registry), std::string(s->backend_->kind()));
   s->cache_ = std::make_unique<TopKCache>(config.l1_entries, std::chrono::seconds(config.l1_ttl_seconds),
                                           std::move(*l2), s->metrics_);
+  s->key_memo_ = std::make_unique<PromptKeyMemo>(
+      config.key_memo_scenes < 0 ? (config.l1_entries + 7) / 8 : static_cast<size_t>(config.key_memo_scenes));
   s->loaded_at_unix_ms_ = NowUnixMs();
   return s;
 }
@@ -99,12 +102,17 @@ StatusOr<std::shared_ptr<const TopK>> LlmScorer::Ask(const Prompt& prompt, std::
   return got->topk;
 }
 
-Status LlmScorer::Answer(Item& item) {
+Status LlmScorer::Answer(Item& item, bool top_k) {
+  if (!item.has_prompt) {
+    item.prompt = template_->Build(*item.scene, item.action);
+    item.cache_text = item.prompt.CacheText();
+    item.has_prompt = true;
+  }
   AnswerTier tier = AnswerTier::kUnspecified;
   auto topk = Ask(item.prompt, template_key_, kScoreLetters, item.scene, item.action, &tier,
                   backend_->cacheable() ? &item.cache_text : nullptr, backend_->cacheable() ? &item.key : nullptr);
   if (!topk.ok()) return topk.status().WithContext(Where(item));
-  return Fill(item, **topk, tier);
+  return Fill(item, **topk, tier, top_k);
 }
 
 std::string LlmScorer::Where(const Item& item) {
@@ -112,19 +120,20 @@ std::string LlmScorer::Where(const Item& item) {
          std::string(core::ActionKey(item.action));
 }
 
-Status LlmScorer::Fill(Item& item, const TopK& topk, AnswerTier tier) {
+Status LlmScorer::Fill(Item& item, const TopK& topk, AnswerTier tier, bool top_k) {
   auto letters = ReadLetters(topk, kScoreLetters);
   if (!letters.ok()) return letters.status().WithContext(Where(item));
   ActionScore& out = *item.out;
   out.action = item.action;
   out.tier = tier;
   out.expected_score = letters->Expected();
+  out.letters.clear();
+  out.probability.clear();
+  if (!top_k) return Status::Ok();
   std::array<int, kScoreLetters> order;
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(),
                    [&](int a, int b) { return letters->probability[a] > letters->probability[b]; });
-  out.letters.clear();
-  out.probability.clear();
   for (int j : order) {
     if (letters->probability[j] <= 0) continue;
     out.letters.push_back({std::string(1, static_cast<char>('A' + j)), letters->logprob[j]});
@@ -168,9 +177,11 @@ Status LlmScorer::RunParallel(size_t n, const std::function<Status(size_t)>& fn)
 }
 
 StatusOr<std::vector<SceneScores>> LlmScorer::Score(std::span<const core::Scene> scenes,
-                                                    std::span<const core::Action> actions) {
+                                                    std::span<const core::Action> actions, ScoreOptions options) {
   std::vector<SceneScores> results(scenes.size());
-  std::vector<Item> items;
+  std::vector<Item> misses;  // what the L1 could not answer
+  int64_t l1_hits = 0;
+  const bool cacheable = backend_->cacheable();
   for (size_t i = 0; i < scenes.size(); ++i) {
     const core::Scene& scene = scenes[i];
     results[i].scene_id = scene.id;
@@ -183,31 +194,43 @@ StatusOr<std::vector<SceneScores>> LlmScorer::Score(std::span<const core::Scene>
       scene_actions.assign(actions.begin(), actions.end());
     }
     results[i].scores.resize(scene_actions.size());
+    // Cache hits are answered here; only misses are spread over threads.
+    ScenePromptKeys keys = cacheable ? key_memo_->Find(scene) : ScenePromptKeys{};
+    bool learned = false;
     for (size_t a = 0; a < scene_actions.size(); ++a) {
-      items.push_back({i, &scene, scene_actions[a], &results[i].scores[a], {}, {}, {}});
-    }
-  }
-  // Cache hits are answered here; only misses are spread over threads.
-  std::vector<size_t> misses;
-  for (size_t i = 0; i < items.size(); ++i) {
-    Item& item = items[i];
-    if (backend_->cacheable()) {
-      item.prompt = template_->Build(*item.scene, item.action);
-      item.cache_text = item.prompt.CacheText();
-      item.key = MakeCacheKey(backend_->model_id(), template_key_, item.cache_text, config_.k);
-      if (auto hit = cache_->PeekL1(item.key)) {
-        GRACE_RETURN_IF_ERROR(Fill(item, *hit, AnswerTier::kL1));
-        continue;
+      Item item{i, &scene, scene_actions[a], &results[i].scores[a], {}, {}, {}, false};
+      if (cacheable) {
+        if (keys.Has(item.action)) {
+          item.key = keys.Get(item.action);
+        } else {
+          item.prompt = template_->Build(scene, item.action);
+          item.cache_text = item.prompt.CacheText();
+          item.has_prompt = true;
+          item.key = MakeCacheKey(backend_->model_id(), template_key_, item.cache_text, config_.k);
+          keys.Set(item.action, item.key);
+          learned = true;
+        }
+        if (auto hit = cache_->PeekL1Uncounted(item.key)) {
+          ++l1_hits;
+          Status filled = Fill(item, *hit, AnswerTier::kL1, options.top_k);
+          if (!filled.ok()) {
+            cache_->CountL1Hits(l1_hits);
+            return filled;
+          }
+          continue;
+        }
       }
+      misses.push_back(std::move(item));
     }
-    misses.push_back(i);
+    if (learned) key_memo_->Remember(scene, keys);
   }
-  if (!backend_->cacheable()) {
+  cache_->CountL1Hits(l1_hits);
+  if (!cacheable) {
     // Replay answers are table lookups: no threads needed.
-    for (size_t i : misses) GRACE_RETURN_IF_ERROR(Answer(items[i]));
+    for (Item& item : misses) GRACE_RETURN_IF_ERROR(Answer(item, options.top_k));
     return results;
   }
-  GRACE_RETURN_IF_ERROR(RunParallel(misses.size(), [&](size_t m) { return Answer(items[misses[m]]); }));
+  GRACE_RETURN_IF_ERROR(RunParallel(misses.size(), [&](size_t m) { return Answer(misses[m], options.top_k); }));
   return results;
 }
 

@@ -17,6 +17,7 @@
 #include "common/llm/backend.h"
 #include "common/llm/labeller.h"
 #include "common/llm/prompt.h"
+#include "common/llm/prompt_key_memo.h"
 #include "common/llm/topk_cache.h"
 
 namespace grace::llm {
@@ -29,6 +30,9 @@ struct ScorerConfig {
   // none | sqlite:PATH | redis://HOST:PORT[/DB]; DefaultL2Spec() when unset.
   std::string l2 = "";
   int k = 5;
+  // Scenes whose prompt cache keys are remembered (PromptKeyMemo): -1 =
+  // l1_entries / 8, about the scenes whose answers L1 holds; 0 = off.
+  int key_memo_scenes = -1;
 };
 
 // sqlite:$GRACE_CACHE_DIR/llm-cache.sqlite, else $XDG_CACHE_HOME/grace/...,
@@ -42,6 +46,12 @@ struct ActionScore {
   std::vector<double> probability;  // renormalised, same order as letters
   double expected_score = 0;
   AnswerTier tier = AnswerTier::kUnspecified;
+};
+
+struct ScoreOptions {
+  // false: ActionScore.letters and .probability stay empty (callers that
+  // want only expected_score and tier).
+  bool top_k = true;
 };
 
 struct SceneScores {
@@ -71,7 +81,8 @@ class LlmScorer {
   // Scenes must already be validated. Empty `actions` = every action of
   // each scene (8 for MANNERS-DB scenes, 9 when the scene has a robot). The
   // first failure fails the call; its message names scenes[i] and the action.
-  StatusOr<std::vector<SceneScores>> Score(std::span<const core::Scene> scenes, std::span<const core::Action> actions);
+  StatusOr<std::vector<SceneScores>> Score(std::span<const core::Scene> scenes, std::span<const core::Action> actions,
+                                           ScoreOptions options = {});
 
   // Free text -> 7 labels; empty text is INVALID_ARGUMENT.
   StatusOr<LabelResult> LabelExplanation(std::string_view text);
@@ -86,8 +97,8 @@ class LlmScorer {
  private:
   LlmScorer() = default;
   struct Item;
-  Status Answer(Item& item);
-  Status Fill(Item& item, const TopK& topk, AnswerTier tier);
+  Status Answer(Item& item, bool top_k);
+  Status Fill(Item& item, const TopK& topk, AnswerTier tier, bool top_k);
   static std::string Where(const Item& item);
   // cache_text / known_key: already computed by the caller, or null.
   StatusOr<std::shared_ptr<const TopK>> Ask(const Prompt& prompt, std::string_view template_key, int choices,
@@ -102,6 +113,7 @@ class LlmScorer {
   const PromptTemplate* template_ = nullptr;
   std::string template_key_;
   std::unique_ptr<TopKCache> cache_;
+  std::unique_ptr<PromptKeyMemo> key_memo_;
   std::shared_ptr<LlmMetrics> metrics_;
   int64_t loaded_at_unix_ms_ = 0;
 };

@@ -23,15 +23,19 @@ std::optional<char> TokenLetter(std::string_view token, int count) {
 
 double LetterDistribution::Expected() const {
   double s = 0;
-  for (size_t j = 0; j < probability.size(); ++j) s += static_cast<double>(j + 1) * probability[j];
+  for (int j = 0; j < count; ++j) s += static_cast<double>(j + 1) * probability[j];
   return s;
 }
 
 StatusOr<LetterDistribution> ReadLetters(const TopK& topk, int count) {
+  if (count < 1 || count > kMaxLetters) {
+    return InvalidArgument("answer letters: " + std::to_string(count) + " asked for, 1.." +
+                           std::to_string(kMaxLetters) + " supported");
+  }
   LetterDistribution d;
-  d.probability.assign(count, 0.0);
-  d.logprob.assign(count, -std::numeric_limits<double>::infinity());
-  std::vector<double> mass(count, 0.0);
+  d.count = count;
+  d.logprob.fill(-std::numeric_limits<double>::infinity());
+  std::array<double, kMaxLetters> mass{};
   for (const auto& t : topk.tokens) {
     auto letter = TokenLetter(t.token, count);
     if (!letter || !std::isfinite(t.logprob)) continue;

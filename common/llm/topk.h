@@ -31,12 +31,17 @@ struct TopK {
 // letters in [first, first + count) count; anything else is nullopt.
 std::optional<char> TokenLetter(std::string_view token, int count);
 
+// Most answer letters a question can have (scores use 5, labels 3).
+inline constexpr int kMaxLetters = 8;
+
+// Fixed arrays, not vectors: read once per action on every cached answer.
 struct LetterDistribution {
+  int count = 0;  // letters A.. asked for; entries from count on are unused
   // probability[j] of letter 'A' + j after renormalising the letters present
   // to sum 1; absent letters are 0.
-  std::vector<double> probability;
+  std::array<double, kMaxLetters> probability{};
   // Summed natural log-probability per letter as reported (-inf if absent).
-  std::vector<double> logprob;
+  std::array<double, kMaxLetters> logprob{};
   int present = 0;  // letters the backend reported
   // sum_j (j + 1) * p_j: the expected score for the five score letters.
   double Expected() const;
@@ -44,7 +49,8 @@ struct LetterDistribution {
 
 // Reads `count` letters (A.. ) from the top-k tokens; tokens of one letter in
 // several forms (" A" and "A") are summed. No letter at all is
-// FAILED_PRECONDITION quoting the model's answer and tokens.
+// FAILED_PRECONDITION quoting the model's answer and tokens; count outside
+// 1..kMaxLetters is INVALID_ARGUMENT.
 StatusOr<LetterDistribution> ReadLetters(const TopK& topk, int count);
 
 // From plain probabilities (replay files, sim): tokens "A".."E" with log(p).

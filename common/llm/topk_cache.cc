@@ -45,6 +45,12 @@ std::shared_ptr<const TopK> TopKCache::PeekL1(const CacheKey& key) {
   return v;
 }
 
+void TopKCache::CountL1Hits(int64_t hits) {
+  if (hits <= 0) return;
+  hits_l1_.fetch_add(hits, std::memory_order_relaxed);
+  metrics_->Lookup(Tier::kL1, LookupResult::kHit, static_cast<double>(hits));
+}
+
 StatusOr<CachedAnswer> TopKCache::GetOrCompute(const CacheSubject& subject, const CacheKey& key,
                                                const std::function<StatusOr<TopK>()>& compute) {
   if (auto v = PeekL1(key)) return CachedAnswer{std::move(v), AnswerTier::kL1};

@@ -58,6 +58,11 @@ class TopKCache {
 
   // The L1 fast path alone (no locks beyond one shard's).
   std::shared_ptr<const TopK> PeekL1(const CacheKey& key);
+  // The same, leaving the hit to be counted with CountL1Hits: a batch counts
+  // its hits once instead of once per action (each count is an atomic
+  // update that every Score thread shares).
+  std::shared_ptr<const TopK> PeekL1Uncounted(const CacheKey& key) { return l1_.GetShared(key); }
+  void CountL1Hits(int64_t hits);
 
   // L1, then L2, then compute() once per key however many callers wait.
   StatusOr<CachedAnswer> GetOrCompute(const CacheSubject& subject, const CacheKey& key,

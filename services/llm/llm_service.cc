@@ -34,7 +34,7 @@ grpc::Status LlmService::DoScore(const grace::v1::ScoreRequest& request, grace::
     return Invalid("request has " + std::to_string(items) + " scene-action pairs, at most " +
                    std::to_string(kMaxScoreItems) + " per call; split the batch");
   }
-  auto results = scorer_->Score(scenes, actions);
+  auto results = scorer_->Score(scenes, actions, {.top_k = !request.omit_top_k()});
   if (!results.ok()) return rpc::ToGrpc(results.status());
   const auto& d = model_;
   response->set_backend(d.backend);

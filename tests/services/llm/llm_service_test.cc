@@ -498,5 +498,63 @@ TEST(LlmServiceTest, ImportedResultFileWarmsTheCacheForItsModel) {
   }
 }
 
+// The prompt-key memo must change nothing but speed: with it and without
+// it, first and repeated calls give the same scores, tiers and top-k; a
+// scene with the same content under another id is answered from L1.
+TEST(LlmServiceTest, PromptKeyMemoGivesTheSameAnswersAsBuildingEveryPrompt) {
+  ScorerConfig without = SimConfig();
+  without.key_memo_scenes = 0;
+  Running plain(MakeScorer(without));
+  Running memo(MakeScorer(SimConfig()));
+  std::vector<core::Scene> scenes;
+  for (uint64_t s = 0; s < 40; ++s) scenes.push_back(Scene(100 + s, s % 2 ? core::Robot::kPr2 : core::Robot::kUnspecified));
+  grace::v1::ScoreRequest req;
+  for (const auto& s : scenes) api::SceneToProto(s, req.add_scenes());
+  for (int round = 0; round < 2; ++round) {
+    grace::v1::ScoreResponse a, b;
+    ASSERT_TRUE(plain.Score(req, &a).ok());
+    ASSERT_TRUE(memo.Score(req, &b).ok());
+    EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString()) << "round " << round;
+  }
+  core::Scene renamed = scenes[3];
+  renamed.id = "same-scene-other-id";
+  grace::v1::ScoreResponse r;
+  ASSERT_TRUE(memo.Score(RequestFor({renamed}), &r).ok());
+  ASSERT_EQ(r.results_size(), 1);
+  EXPECT_EQ(r.results(0).scene_id(), "same-scene-other-id");
+  for (const auto& a : r.results(0).scores()) EXPECT_EQ(a.cache_tier(), grace::v1::CACHE_TIER_L1);
+  // A changed feature is a new prompt: asked of the backend, not the memo.
+  // (The work radius is in the prompt of circle scenes.)
+  auto circle = std::find_if(scenes.begin(), scenes.end(), [](const core::Scene& s) { return s.using_circle(); });
+  ASSERT_NE(circle, scenes.end());
+  core::Scene moved = *circle;
+  moved.features[*core::FeatureIndex("robot_work_radius")] += 0.5;
+  ASSERT_TRUE(memo.Score(RequestFor({moved}), &r).ok());
+  for (const auto& a : r.results(0).scores()) EXPECT_EQ(a.cache_tier(), grace::v1::CACHE_TIER_BACKEND);
+}
+
+TEST(LlmServiceTest, OmitTopKKeepsScoresAndTiersAndDropsTheLetters) {
+  Running svc(MakeScorer(SimConfig()));
+  auto req = RequestFor({Scene(7), Scene(8, core::Robot::kNao)});
+  grace::v1::ScoreResponse full, brief;
+  ASSERT_TRUE(svc.Score(req, &full).ok());
+  req.set_omit_top_k(true);
+  ASSERT_TRUE(svc.Score(req, &brief).ok());
+  ASSERT_EQ(brief.results_size(), 2);
+  for (int i = 0; i < 2; ++i) {
+    ASSERT_EQ(brief.results(i).scores_size(), full.results(i).scores_size());
+    for (int a = 0; a < brief.results(i).scores_size(); ++a) {
+      const auto& b = brief.results(i).scores(a);
+      const auto& f = full.results(i).scores(a);
+      EXPECT_EQ(b.action(), f.action());
+      EXPECT_EQ(b.expected_score(), f.expected_score());
+      EXPECT_EQ(b.cache_tier(), grace::v1::CACHE_TIER_L1);
+      EXPECT_EQ(b.top_k_size(), 0);
+      EXPECT_GT(f.top_k_size(), 0);
+    }
+  }
+  EXPECT_LT(brief.ByteSizeLong() * 2, full.ByteSizeLong());
+}
+
 }  // namespace
 }  // namespace grace::services::llm
