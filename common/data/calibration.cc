@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -89,7 +90,90 @@ double Mean(const std::vector<double>& v) {
   return v.empty() ? 0 : s / v.size();
 }
 
+// Solves a x = b (a square, symmetric positive definite here) by Gaussian
+// elimination with partial pivoting.
+std::vector<double> Solve(std::vector<std::vector<double>> a, std::vector<double> b) {
+  const size_t n = b.size();
+  for (size_t col = 0; col < n; ++col) {
+    size_t pivot = col;
+    for (size_t r = col + 1; r < n; ++r) {
+      if (std::abs(a[r][col]) > std::abs(a[pivot][col])) pivot = r;
+    }
+    std::swap(a[col], a[pivot]);
+    std::swap(b[col], b[pivot]);
+    for (size_t r = col + 1; r < n; ++r) {
+      const double f = a[r][col] / a[col][col];
+      for (size_t c = col; c < n; ++c) a[r][c] -= f * a[col][c];
+      b[r] -= f * b[col];
+    }
+  }
+  std::vector<double> x(n);
+  for (size_t i = n; i-- > 0;) {
+    double s = b[i];
+    for (size_t c = i + 1; c < n; ++c) s -= a[i][c] * x[c];
+    x[i] = s / a[i][i];
+  }
+  return x;
+}
+
+double Pearson(const std::vector<double>& x, const std::vector<double>& y) {
+  const double mx = Mean(x), my = Mean(y);
+  double sxy = 0, sxx = 0, syy = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    sxy += (x[i] - mx) * (y[i] - my);
+    sxx += (x[i] - mx) * (x[i] - mx);
+    syy += (y[i] - my) * (y[i] - my);
+  }
+  return sxx > 0 && syy > 0 ? sxy / std::sqrt(sxx * syy) : 0;
+}
+
 }  // namespace
+
+DisagreementFit FitDisagreementModel(const Dataset& real, double ridge_alpha, double log_offset) {
+  DisagreementFit fit;
+  const auto v = PerSceneActionVariance(real);
+  const size_t n = real.scenes.size();
+  const int p = kDisagreementFeatureCount;
+  std::vector<DisagreementFeatureVector> f(n);
+  for (size_t i = 0; i < n; ++i) f[i] = DisagreementFeatures(real.scenes[i]);
+  fit.feature_mean.assign(p, 0.0);
+  for (const auto& row : f) {
+    for (int j = 0; j < p; ++j) fit.feature_mean[j] += row[j] / static_cast<double>(n);
+  }
+  // Centred normal equations: (Xc'Xc + alpha I) beta = Xc'(y - mean y).
+  std::vector<std::vector<double>> xtx(p, std::vector<double>(p, 0.0));
+  for (const auto& row : f) {
+    for (int j = 0; j < p; ++j) {
+      for (int k = 0; k < p; ++k) xtx[j][k] += (row[j] - fit.feature_mean[j]) * (row[k] - fit.feature_mean[k]);
+    }
+  }
+  for (int j = 0; j < p; ++j) xtx[j][j] += ridge_alpha;
+  for (int slot = 0; slot < real.slot_count(); ++slot) {
+    std::vector<double> y(n);
+    for (size_t i = 0; i < n; ++i) y[i] = std::log(v[i][slot] + log_offset);
+    const double my = Mean(y);
+    std::vector<double> xty(p, 0.0);
+    for (size_t i = 0; i < n; ++i) {
+      for (int j = 0; j < p; ++j) xty[j] += (f[i][j] - fit.feature_mean[j]) * (y[i] - my);
+    }
+    std::vector<double> beta = Solve(xtx, xty);
+    double intercept = my;
+    for (int j = 0; j < p; ++j) intercept -= beta[j] * fit.feature_mean[j];
+    fit.intercept.push_back(intercept);
+    fit.coefficients.push_back(std::move(beta));
+  }
+  return fit;
+}
+
+double WeakLabelDisagreementCorrelation(const Dataset& dataset, uint64_t seed) {
+  const auto labels = UncertainClusterLabels(dataset, seed);
+  std::vector<double> x, y;
+  for (size_t i = 0; i < labels.size(); ++i) {
+    x.push_back(labels[i]);
+    y.push_back(SceneDisagreement(dataset.scenes[i]));
+  }
+  return Pearson(x, y);
+}
 
 std::vector<int> UncertainClusterLabels(const Dataset& dataset, uint64_t seed, int restarts) {
   const auto v = PerSceneActionVariance(dataset);
@@ -163,6 +247,8 @@ TwinCalibration CalibrateTwin(const Dataset& twin, const Dataset& real) {
   c.real_mean_variance = r.mean_action_variance;
   c.twin_uncertain_share = UncertainClusterShare(twin);
   c.real_uncertain_share = UncertainClusterShare(real);
+  c.twin_label_disagreement_correlation = WeakLabelDisagreementCorrelation(twin);
+  c.real_label_disagreement_correlation = WeakLabelDisagreementCorrelation(real);
   for (const auto& p : SimLlmPresets()) c.llm.push_back(FitSimLlm(twin, p));
   return c;
 }
@@ -205,6 +291,8 @@ std::string FormatCalibration(const TwinCalibration& c) {
   out += fmt::format("mean per-action variance: twin {:.3f}, real {:.3f} ({:+.1f}%)\n", c.twin_mean_variance,
                      c.real_mean_variance, 100 * (c.twin_mean_variance / c.real_mean_variance - 1));
   out += fmt::format("uncertain-cluster share: twin {:.3f}, real {:.3f}\n", c.twin_uncertain_share, c.real_uncertain_share);
+  out += fmt::format("weak label vs feature-derived disagreement (Pearson, no bound): twin {:.3f}, real {:.3f}\n",
+                     c.twin_label_disagreement_correlation, c.real_label_disagreement_correlation);
   out += fmt::format("simulated LLM vs human scores{}:\n", SimLlmTargetsAreAssumed() ? " (targets ASSUMED, see sim_llm.cc)" : "");
   for (const auto& l : c.llm) {
     out += fmt::format("  {:<14} RMSE {:.3f} (target {:.2f})  PCC {:.3f} (target {:.2f})\n", l.preset, l.rmse,

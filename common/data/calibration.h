@@ -2,6 +2,7 @@
 // bounds), computed from the datasets themselves.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -26,12 +27,30 @@ struct LlmFit {
 // The simulated LLM's expected score against each annotation's scores.
 LlmFit FitSimLlm(const Dataset& dataset, const SimLlmPreset& preset);
 
+// The twin's disagreement model fitted on a real dataset (twin.h,
+// DisagreementLevel): per MANNERS-DB slot, a ridge regression (intercept
+// not penalised, like scikit-learn's Ridge) of log(var + log_offset) of
+// each scene's scores on the scene's DisagreementFeatures.
+struct DisagreementFit {
+  std::vector<double> feature_mean;               // over the real scenes
+  std::vector<double> intercept;                  // [slot]
+  std::vector<std::vector<double>> coefficients;  // [slot][feature]
+};
+DisagreementFit FitDisagreementModel(const Dataset& real, double ridge_alpha, double log_offset);
+
+// Pearson correlation over scenes between the weak label (1 = uncertain,
+// UncertainClusterLabels) and SceneDisagreement (the feature-derived
+// disagreement score): how much the twin's uncertainty follows its scenes.
+double WeakLabelDisagreementCorrelation(const Dataset& dataset, uint64_t seed = 0);
+
 struct TwinCalibration {
   std::vector<std::string> slot_names;           // the 8 MANNERS-DB slots
   std::vector<double> twin_mean, twin_std;       // MannersDbView of the twin
   std::vector<double> real_mean, real_std;
   double twin_mean_variance = 0, real_mean_variance = 0;
   double twin_uncertain_share = 0, real_uncertain_share = 0;
+  // Informational (no DESIGN.md bound): WeakLabelDisagreementCorrelation.
+  double twin_label_disagreement_correlation = 0, real_label_disagreement_correlation = 0;
   std::vector<LlmFit> llm;
 };
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 #include "common/data/random.h"
 
@@ -54,11 +55,15 @@ constexpr double kSensitivity[kActions][kCats] = {
 // so the twin's per-action mean and std over annotations match real
 // MANNERS-DB; cleaning is fitted on circle scenes and starting_conversation
 // on arrow scenes, the scenes where MANNERS-DB asked about them.
-GRACE_TWIN_PARAM double kOffset[kActions] = {2.175, 2.289, 2.776, 3.086, 3.062, 3.315, 1.928, 3.225, 2.773};
-GRACE_TWIN_PARAM double kGain[kActions] = {1.672, 1.682, 1.086, 1.325, 1.164, 1.041, 1.435, 1.563, 1.533};
-// Annotator noise sd per action (the part of the disagreement no
-// explanation accounts for).
-GRACE_TWIN_PARAM double kNoiseSd[kActions] = {1.367, 1.281, 1.229, 1.228, 1.292, 1.209, 1.248, 1.200, 1.461};
+GRACE_TWIN_PARAM double kOffset[kActions] = {2.204, 2.316, 2.786, 3.103, 3.076, 3.315, 1.949, 3.204, 2.752};
+GRACE_TWIN_PARAM double kGain[kActions] = {1.667, 1.678, 1.124, 1.267, 1.220, 1.084, 1.438, 1.581, 1.551};
+// Annotator noise sd per action in an average scene (the part of the
+// disagreement no explanation accounts for; scaled per scene by the
+// disagreement level below). Offsets, gains and noise were refitted for
+// generator version 2 by moment matching on the seed-1 resampled twin
+// (2 rounds: noise by the per-slot mean within-scene variance, offset by
+// the per-slot mean, gain by the between-scene variance).
+GRACE_TWIN_PARAM double kNoiseSd[kActions] = {1.372, 1.287, 1.226, 1.233, 1.283, 1.205, 1.239, 1.188, 1.447};
 // Strength of an annotator's preferences, and their personal bias sd.
 constexpr double kPreferenceGain = 2.5;
 constexpr double kBiasSd = 0.35;
@@ -81,6 +86,90 @@ constexpr double kObviousMention = 0.15;
 constexpr double kP2 = 0.06, kP4 = 0.14;
 // Scenes each pool annotator rates on average.
 constexpr int kScenesPerAnnotator = 10;
+
+// ---- Disagreement (generator version 2) ----
+// Why: in version 1 an annotator's departure from the consensus was
+// preference x reading + noise with one noise sd per action, so the
+// expected per-scene variance hardly moved with the scene; with ~3
+// annotators per scene the weak labels were sampling noise and every gate
+// family scored balanced accuracy 0.50. In real MANNERS-DB (14.7 annotators
+// per scene) disagreement does follow the scene: food and drinks in an
+// empty room split people (variance 2.3 vs 1.4: carry to whom?) while floor
+// cleaning in an empty room is agreed on (1.1 vs 1.4); arrow scenes split
+// people more than circle scenes (1.49 vs 1.33), and so do a far nearest
+// person, an animal, a closest human not facing the robot, no group.
+//
+// Model: the departures (preference part and noise part, not the
+// annotator's constant bias) are multiplied by sqrt(level[a](x)), a
+// log-linear function of the DisagreementFeatures f_j(x) - the means
+// kDisagreementFeatureMean (formula below). kDisagreementCoef is a ridge fit (alpha kDisagreementRidgeAlpha, with
+// intercept) of log(var + kDisagreementLogOffset) of each real scene's
+// scores on the twelve DisagreementFeatures, one fit per MANNERS-DB slot;
+// FitDisagreementModel (calibration.h) re-derives it from
+// not_normallized.csv and a test checks these constants against it.
+// Cross-validated R^2 of the fit per slot is 0.06-0.15: the features
+// explain a real but small part of who disagrees.
+//
+// The weak label is about the scene as a whole, so the model has two
+// parts: the scene part (the mean over the 8 slots of the fitted
+// log-variance, kDisagreementCommonCoef) and each action's own deviation
+// from it:
+//   log level[a] = kDisagreementGain * scene part
+//                  + kDisagreementActionGain * (action part - scene part).
+// Gains 1 / 1 are real MANNERS-DB's relationship. But real MANNERS-DB
+// itself, subsampled to 3 annotators per scene, gives the gate only ~0.54
+// balanced accuracy (LR and SVM, scikit-learn, 3 subsamples): three
+// opinions are a noisy variance estimate. MANNERS-DB+ had ~3.08 annotators
+// per scene and a gate that learnt (GRACE paper, Table I right side), so
+// its disagreement followed the scene more strongly than MANNERS-DB's
+// features show. kDisagreementGain sharpens the scene part (same
+// directions, same relative sizes) until the twin's gate lands in the
+// range a real dataset gives (0.6-0.7, not more). ASSUMED, and said so in
+// the manifest. What it means: over the real scenes the scene-part
+// multiplier spans 0.57-1.93 (5th-95th percentile) at gain 5 (0.89-1.14
+// at gain 1), about the spread of real MANNERS-DB's observed per-scene
+// mean variance / overall mean (0.61-1.46), so the twin puts on its
+// features the scene-to-scene spread real scenes show. Measured with
+// scikit-learn LR / SVM (C = 1, 5 folds) on the seed-1 twin: gain 1 ->
+// 0.50 / 0.52, 3 -> 0.57 / 0.56, 5 -> 0.66 / 0.66, 8 -> 0.75 / 0.75.
+// Gain 4 is not used: there k-means splits the twin at 0.30 uncertain,
+// at the bound's edge; at 5 the share is 0.36-0.40 over seeds and scene
+// sources, like real MANNERS-DB's 0.383. The actions' own deviations (food
+// and drinks in an empty room split people, floor cleaning does not) are
+// kept at the real size.
+GRACE_TWIN_PARAM double kDisagreementGain = 5.0;
+GRACE_TWIN_PARAM double kDisagreementActionGain = 1.0;
+constexpr double kDisagreementRidgeAlpha = 3.0;
+constexpr double kDisagreementLogOffset = 0.25;
+constexpr std::string_view kDisagreementFeatureNamesArray[kDisagreementFeatureCount] = {
+    "empty", "arrow", "animal", "child", "sofa", "music", "crowd", "far", "radius", "group",
+    "closest_human_faces_robot", "robot_faces_closest_human"};
+// Means of the features over the 750 real MANNERS-DB scenes (centre of the
+// model: an average real scene has level 1).
+constexpr double kDisagreementFeatureMean[kDisagreementFeatureCount] = {
+    0.0760, 0.4760, 0.2213, 0.2000, 0.1987, 0.0920, 0.5598, 0.2822, -0.0201, 0.2680, 0.3093, 0.2293};
+// [MANNERS-DB slot][feature]; slot 8 (index 7) is cleaning in circle
+// scenes and starting_conversation in arrow scenes, and serves both twin
+// actions (its arrow coefficient is the conversation-vs-cleaning gap).
+constexpr double kDisagreementCoef[8][kDisagreementFeatureCount] = {
+    {-0.334, +0.091, +0.014, -0.043, -0.010, +0.070, -0.004, +0.168, +0.049, -0.140, -0.121, -0.013},
+    {-0.321, +0.077, +0.016, -0.079, -0.013, +0.030, +0.067, +0.130, +0.032, -0.159, -0.130, -0.014},
+    {+0.434, +0.074, +0.084, +0.004, -0.053, -0.015, +0.020, +0.048, +0.007, +0.051, +0.048, -0.036},
+    {+0.451, +0.102, +0.106, +0.011, -0.039, +0.005, -0.005, +0.069, +0.004, +0.034, +0.050, -0.028},
+    {+0.461, +0.094, +0.096, +0.033, -0.046, -0.020, -0.002, +0.067, +0.013, +0.036, +0.024, -0.033},
+    {+0.123, +0.076, +0.136, +0.001, +0.007, +0.010, +0.112, -0.063, +0.018, +0.044, +0.056, -0.029},
+    {+0.078, +0.062, -0.001, +0.019, -0.029, -0.013, -0.151, +0.227, +0.015, -0.052, -0.100, -0.052},
+    {+0.044, +0.235, +0.060, +0.004, -0.002, +0.068, +0.127, -0.093, -0.003, -0.009, +0.048, +0.009},
+};
+// The scene part: mean of kDisagreementCoef over the 8 slots.
+constexpr std::array<double, kDisagreementFeatureCount> MeanOverSlots() {
+  std::array<double, kDisagreementFeatureCount> m{};
+  for (const auto& row : kDisagreementCoef) {
+    for (int j = 0; j < kDisagreementFeatureCount; ++j) m[j] += row[j] / 8.0;
+  }
+  return m;
+}
+constexpr std::array<double, kDisagreementFeatureCount> kDisagreementCommonCoef = MeanOverSlots();
 
 struct Annotator {
   std::string id;
@@ -168,6 +257,85 @@ core::Labels SceneReadings(const core::Scene& scene) {
   // crowd: people, children and (half) animals in the room.
   c[6] = Clamp(1.0 - (humans + children + 0.5 * x[kAnimals]) / 4.0, -1, 1);
   return c;
+}
+
+std::span<const std::string_view> DisagreementFeatureNames() { return kDisagreementFeatureNamesArray; }
+
+DisagreementFeatureVector DisagreementFeatures(const core::Scene& scene) {
+  const auto& x = scene.features;
+  const double humans = x[kPeople] + x[kGroupPeople];
+  const double children = x[kChildren];
+  const bool anyone = humans > 0 || children > 0;
+  double d_min = x[kD1];
+  if (x[kGroupPeople] > 0) d_min = std::min(d_min, x[kDistGroup]);
+  if (children > 0) d_min = std::min(d_min, x[kDChild]);
+  const bool circle = x[kCircle] >= 0.5;
+  DisagreementFeatureVector f{};
+  f[0] = anyone ? 0 : 1;
+  f[1] = x[kArrow];
+  f[2] = x[kAnimals] > 0 ? 1 : 0;
+  f[3] = children > 0 ? 1 : 0;
+  f[4] = x[kSofa] > 0 ? 1 : 0;
+  f[5] = x[kMusic];
+  f[6] = std::min(humans + children, 8.0) / 8.0;
+  f[7] = anyone ? Clamp((d_min - 1.0) / 2.0, 0, 1) : 0;
+  f[8] = circle ? x[kWorkRadius] - 1.75 : 0;
+  f[9] = x[kGroupPeople] > 0 ? 1 : 0;
+  f[10] = x[kHFacing1];
+  f[11] = x[kFacing1];
+  return f;
+}
+
+int DisagreementSlot(core::Action action) { return std::min(ActionIndex(action), 7); }
+
+// See kDisagreementGain.
+static double DisagreementLevelOf(const DisagreementFeatureVector& f, int slot) {
+  double common = 0, own = 0;
+  for (int j = 0; j < kDisagreementFeatureCount; ++j) {
+    const double centred = f[j] - kDisagreementFeatureMean[j];
+    common += kDisagreementCommonCoef[j] * centred;
+    own += kDisagreementCoef[slot][j] * centred;
+  }
+  return std::exp(kDisagreementGain * common + kDisagreementActionGain * (own - common));
+}
+
+double DisagreementLevel(const core::Scene& scene, core::Action action) {
+  const int a = ActionIndex(action);
+  if (a < 0 || a >= kActions) return 1.0;
+  return DisagreementLevelOf(DisagreementFeatures(scene), DisagreementSlot(action));
+}
+
+double SceneDisagreement(const core::Scene& scene) {
+  const DisagreementFeatureVector f = DisagreementFeatures(scene);
+  double sum = 0;
+  for (core::Action a : core::AllActions()) sum += DisagreementLevelOf(f, DisagreementSlot(a));
+  return sum / kActions;
+}
+
+TwinModelParameters TwinParameters() {
+  TwinModelParameters p;
+  p.consensus_offset.assign(std::begin(kOffset), std::end(kOffset));
+  p.consensus_gain.assign(std::begin(kGain), std::end(kGain));
+  p.noise_sd.assign(std::begin(kNoiseSd), std::end(kNoiseSd));
+  p.preference_gain = kPreferenceGain;
+  p.bias_sd = kBiasSd;
+  p.base_attention = kBaseAttention;
+  p.focus_attention = kFocusAttention;
+  p.focus_spread = kFocusSpread;
+  p.focus_count = kFocusCount;
+  p.salient = kSalient;
+  p.obvious = kObvious;
+  p.obvious_mention = kObviousMention;
+  p.p_two_annotators = kP2;
+  p.p_four_annotators = kP4;
+  p.disagreement_gain = kDisagreementGain;
+  p.disagreement_action_gain = kDisagreementActionGain;
+  p.disagreement_ridge_alpha = kDisagreementRidgeAlpha;
+  p.disagreement_log_offset = kDisagreementLogOffset;
+  for (auto n : kDisagreementFeatureNamesArray) p.disagreement_features.emplace_back(n);
+  p.disagreement_feature_mean.assign(std::begin(kDisagreementFeatureMean), std::end(kDisagreementFeatureMean));
+  for (const auto& row : kDisagreementCoef) p.disagreement_coefficients.emplace_back(std::begin(row), std::end(row));
+  return p;
 }
 
 static double RawConsensus(const core::Labels& c, int a) {
@@ -352,8 +520,12 @@ StatusOr<Dataset> GenerateTwin(const Dataset& real, const TwinOptions& options) 
                               : Jitter(real.scenes[UniformBelow(rng, real.scenes.size())], rng, id, robot);
       const int scene_index = static_cast<int>(ds.scenes.size());
       const core::Labels c = SceneReadings(scene);
-      std::array<double, kActions> consensus{};
-      for (int a = 0; a < kActions; ++a) consensus[a] = RawConsensus(c, a);
+      std::array<double, kActions> consensus{}, spread{};
+      const DisagreementFeatureVector dis = DisagreementFeatures(scene);
+      for (int a = 0; a < kActions; ++a) {
+        consensus[a] = RawConsensus(c, a);
+        spread[a] = std::sqrt(DisagreementLevelOf(dis, std::min(a, 7)));
+      }
       const double u = Uniform01(rng);
       const int raters = u < kP2 ? 2 : (u < kP2 + kP4 ? 4 : 3);
       std::vector<int> chosen;
@@ -370,7 +542,10 @@ StatusOr<Dataset> GenerateTwin(const Dataset& real, const TwinOptions& options) 
         for (int a = 0; a < kActions; ++a) {
           double dev = 0;
           for (int k = 0; k < kCats; ++k) dev += (who.attention[k] - kMeanAttention) * kSensitivity[a][k] * c[k];
-          const double raw = consensus[a] + kPreferenceGain * dev + who.bias + kNoiseSd[a] * Normal(rng);
+          // The scene's disagreement widens (or narrows) the departure the
+          // explanation accounts for and the unexplained noise alike, so the
+          // explained share of a departure is the same in every scene.
+          const double raw = consensus[a] + spread[a] * (kPreferenceGain * dev + kNoiseSd[a] * Normal(rng)) + who.bias;
           ann.scores[a] = Clamp(std::round(raw), 1.0, 5.0);
         }
         core::Labels truth = core::NeutralLabels();

@@ -24,11 +24,26 @@
 //   why they departed. Stored labels are wrong ~5% of the time (the
 //   paper's labeller agreed 95.28% with a person); the free text is written
 //   from the true labels.
+// - Disagreement (generator version 2): each scene x action has a
+//   disagreement level (DisagreementLevel), a multiplier of the variance of
+//   the annotators' departures from the consensus (their preference
+//   departures and their noise, not their personal bias). Its log is linear
+//   in twelve scene features (DisagreementFeatures: empty room, arrow scene,
+//   animal, child, sofa, music, crowd, nearest person far, work radius,
+//   group, closest human facing the robot, robot facing the closest human)
+//   with per-action coefficients from a ridge fit of log(var + 0.25) on real
+//   MANNERS-DB (FitDisagreementModel in calibration.h re-derives them);
+//   the part common to all actions is sharpened by an assumed gain (5) so
+//   that ~3 annotators per scene still show it. Version 1 had no such
+//   term: its disagreement barely depended on the scene and its weak
+//   labels were unpredictable (gate balanced accuracy 0.50).
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/core/explanation.h"
@@ -37,7 +52,7 @@
 
 namespace grace::data {
 
-inline constexpr int kTwinGeneratorVersion = 1;
+inline constexpr int kTwinGeneratorVersion = 2;
 
 enum class SceneSource {
   kResampleReal,  // resample scenes of the real dataset passed to GenerateTwin
@@ -59,6 +74,52 @@ core::Labels SceneReadings(const core::Scene& scene);
 // rounded): a deterministic function of features, robot and action, usable
 // at serving time on any raw (not normalised) scene.
 double ConsensusScore(const core::Scene& scene, core::Action action);
+
+// ---- Disagreement model ----------------------------------------------------
+
+inline constexpr int kDisagreementFeatureCount = 12;
+using DisagreementFeatureVector = std::array<double, kDisagreementFeatureCount>;
+// Names of the DisagreementFeatures, in order.
+std::span<const std::string_view> DisagreementFeatureNames();
+// The features the disagreement model reads, from a raw (not normalised)
+// scene: empty (no person or child), arrow, animal, child, sofa (anyone on
+// it), music, crowd (min(people + children, 8) / 8), far (nearest person or
+// child: clamp((d - 1 m) / 2 m, 0, 1), 0 when nobody), radius (work radius
+// - 1.75 m in circle scenes, else 0), group, closest human facing the
+// robot, robot facing the closest human.
+DisagreementFeatureVector DisagreementFeatures(const core::Scene& scene);
+// The MANNERS-DB slot whose real disagreement an action's model was fitted
+// on: the action's own slot, and slot 8 (index 7) for both cleaning and
+// starting_conversation.
+int DisagreementSlot(core::Action action);
+// Expected variance multiplier of the annotators' departures for this
+// scene and action relative to an average real scene (mean about 1 over
+// MANNERS-DB's scenes): exp(gain * scene part + action gain * (action's
+// part - scene part)), each part sum_j coef_j * (f_j - mean f_j); see
+// twin.cc. Deterministic in features and action.
+double DisagreementLevel(const core::Scene& scene, core::Action action);
+// Mean of DisagreementLevel over the nine actions: the scene's
+// feature-derived disagreement score.
+double SceneDisagreement(const core::Scene& scene);
+
+// Every constant of the twin model, for the manifest (so a twin file says
+// which model made it).
+struct TwinModelParameters {
+  int generator_version = kTwinGeneratorVersion;
+  std::vector<double> consensus_offset, consensus_gain, noise_sd;  // per action
+  double preference_gain = 0, bias_sd = 0;
+  double base_attention = 0, focus_attention = 0, focus_spread = 0;
+  int focus_count = 0;
+  double salient = 0, obvious = 0, obvious_mention = 0;
+  double p_two_annotators = 0, p_four_annotators = 0;
+  // Disagreement model.
+  double disagreement_gain = 0, disagreement_action_gain = 0;  // scene part, actions' own part
+  double disagreement_ridge_alpha = 0, disagreement_log_offset = 0;
+  std::vector<std::string> disagreement_features;
+  std::vector<double> disagreement_feature_mean;                  // over real MANNERS-DB scenes
+  std::vector<std::vector<double>> disagreement_coefficients;     // [MANNERS-DB slot][feature]
+};
+TwinModelParameters TwinParameters();
 
 // One procedurally generated raw scene (passes core::ValidateScene).
 core::Scene GenerateScene(uint64_t seed, std::string id, core::Robot robot);

@@ -147,6 +147,52 @@ std::string SimLlmJsonl(const data::Dataset& ds, const data::SimLlmPreset& prese
   return out;
 }
 
+// Every constant of the twin model (twin.cc), so a manifest says which
+// model wrote the files.
+nlohmann::ordered_json TwinModelJson() {
+  const data::TwinModelParameters p = data::TwinParameters();
+  nlohmann::ordered_json j;
+  j["generator_version"] = p.generator_version;
+  std::vector<std::string> actions;
+  for (core::Action a : core::AllActions()) actions.emplace_back(core::ActionKey(a));
+  j["actions"] = actions;
+  j["consensus"] = {{"offset", p.consensus_offset}, {"gain", p.consensus_gain}};
+  j["annotators"] = {{"noise_sd", p.noise_sd},
+                     {"preference_gain", p.preference_gain},
+                     {"bias_sd", p.bias_sd},
+                     {"base_attention", p.base_attention},
+                     {"focus_attention", p.focus_attention},
+                     {"focus_spread", p.focus_spread},
+                     {"focus_count", p.focus_count},
+                     {"salient_reading", p.salient},
+                     {"obvious_reading", p.obvious},
+                     {"obvious_mention", p.obvious_mention},
+                     {"p_two_annotators", p.p_two_annotators},
+                     {"p_four_annotators", p.p_four_annotators}};
+  nlohmann::ordered_json d;
+  d["what"] =
+      "departures from the consensus (preference and noise, not the annotator's bias) scaled by sqrt(level); "
+      "log level[a] = gain * scene_part + action_gain * (action_part[a] - scene_part), action_part[a] = sum_j "
+      "coefficients[slot(a)][j] * (feature_j - feature_mean_j), scene_part = the same with the mean over the 8 "
+      "slots of coefficients; slot(a) = the action's MANNERS-DB slot, 8 for cleaning and starting_conversation";
+  d["coefficients_source"] = fmt::format(
+      "ridge fit (alpha {}) of log(var + {}) of real MANNERS-DB per-scene scores on the features, per slot "
+      "(grace data calibrate --fit-disagreement)",
+      p.disagreement_ridge_alpha, p.disagreement_log_offset);
+  d["gain"] = p.disagreement_gain;
+  d["action_gain"] = p.disagreement_action_gain;
+  d["gain_is_assumed"] = true;
+  d["gain_why"] =
+      "gain 1 = real MANNERS-DB's relationship, which at ~3 annotators per scene leaves the weak labels almost "
+      "unpredictable (real MANNERS-DB subsampled to 3 annotators: gate ~0.54); MANNERS-DB+ (3.08 per scene) had "
+      "a gate that learnt, so the twin sharpens the scene part until its gate lands at 0.6-0.7";
+  d["features"] = p.disagreement_features;
+  d["feature_mean"] = p.disagreement_feature_mean;
+  d["coefficients"] = p.disagreement_coefficients;
+  j["disagreement"] = d;
+  return j;
+}
+
 int RunSynth(const SynthOptions& o) {
   auto twin = MakeTwin(o);
   if (!twin.ok()) return Fail(twin.status());
@@ -183,6 +229,7 @@ int RunSynth(const SynthOptions& o) {
   m["annotations"] = s.annotations;
   m["annotators_per_scene_mean"] = s.annotators_per_scene_mean;
   m["label_noise"] = data::TwinOptions{}.label_noise;
+  m["model"] = TwinModelJson();
   m["files"] = files;
   m["sim_llm_presets"] = nlohmann::json::array();
   for (const auto& p : presets) m["sim_llm_presets"].push_back(std::string(p.name));
@@ -205,6 +252,29 @@ int RunSynth(const SynthOptions& o) {
   if (!st.ok()) return Fail(st);
   std::cout << fmt::format("wrote SYNTHETIC twin to {}: {} scenes, {} annotations ({:.2f} per scene), {} files\n",
                            o.out, s.scenes, s.annotations, s.annotators_per_scene_mean, files.size() + 2);
+  return 0;
+}
+
+int PrintDisagreementFit(const SynthOptions& o) {
+  const std::string real_path = o.real.empty() ? DefaultMannersDbDir() + "/not_normallized.csv" : o.real;
+  auto real = data::ReadMannersDbCsv(real_path);
+  if (!real.ok()) return Fail(real.status());
+  const data::TwinModelParameters p = data::TwinParameters();
+  const data::DisagreementFit fit =
+      data::FitDisagreementModel(*real, p.disagreement_ridge_alpha, p.disagreement_log_offset);
+  std::cout << fmt::format("// ridge alpha {}, log(var + {}), {} real scenes\n", p.disagreement_ridge_alpha,
+                           p.disagreement_log_offset, real->scenes.size());
+  std::cout << "constexpr double kDisagreementFeatureMean[kDisagreementFeatureCount] = {\n   ";
+  for (size_t j = 0; j < fit.feature_mean.size(); ++j) std::cout << fmt::format(" {:.4f}{}", fit.feature_mean[j], j + 1 < fit.feature_mean.size() ? "," : "");
+  std::cout << "};\nconstexpr double kDisagreementCoef[8][kDisagreementFeatureCount] = {\n";
+  for (size_t s = 0; s < fit.coefficients.size(); ++s) {
+    std::cout << "    {";
+    for (size_t j = 0; j < fit.coefficients[s].size(); ++j) {
+      std::cout << fmt::format("{}{:+.3f}", j ? ", " : "", fit.coefficients[s][j]);
+    }
+    std::cout << fmt::format("}},  // {} (intercept {:.3f})\n", data::SlotName(real->kind, static_cast<int>(s)), fit.intercept[s]);
+  }
+  std::cout << "};\n";
   return 0;
 }
 
@@ -261,7 +331,15 @@ void Register(CLI::App& root) {
     c->add_option("--real", o->real, "Real MANNERS-DB not_normallized.csv (default as for synth)");
     c->add_flag("--generate", o->generate, "Use the scene generator instead of resampling");
     c->add_flag("--json", *json, "Print JSON");
-    c->callback([o, json] {
+    auto fit = std::make_shared<bool>(false);
+    c->add_flag("--fit-disagreement", *fit,
+                "Refit the twin's disagreement coefficients on the real data and print them as C++ (the table in "
+                "common/data/twin.cc), then exit");
+    c->callback([o, json, fit] {
+      if (*fit) {
+        ExitCode() = PrintDisagreementFit(*o);
+        return;
+      }
       auto twin = MakeTwin(*o);
       if (!twin.ok()) {
         ExitCode() = Fail(twin.status());
@@ -287,6 +365,8 @@ void Register(CLI::App& root) {
         j["real_mean_variance"] = cal.real_mean_variance;
         j["twin_uncertain_share"] = cal.twin_uncertain_share;
         j["real_uncertain_share"] = cal.real_uncertain_share;
+        j["twin_label_disagreement_correlation"] = cal.twin_label_disagreement_correlation;
+        j["real_label_disagreement_correlation"] = cal.real_label_disagreement_correlation;
         for (const auto& l : cal.llm) {
           j["sim_llm"][l.preset] = {{"rmse", l.rmse}, {"pcc", l.pcc}, {"target_rmse", l.target_rmse},
                                     {"target_pcc", l.target_pcc}};

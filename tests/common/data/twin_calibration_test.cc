@@ -2,6 +2,7 @@
 // (DESIGN.md section 2 bounds). SYNTHETIC data vs real data.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <ctime>
 
 #include "common/data/calibration.h"
@@ -59,6 +60,54 @@ INSTANTIATE_TEST_SUITE_P(Sources, TwinCalibrationTest,
                            return std::string(info.param.source == SceneSource::kGenerate ? "Generated" : "Resampled") +
                                   "Seed" + std::to_string(info.param.seed);
                          });
+
+// The disagreement table in twin.cc is what real MANNERS-DB gives (the
+// constants are printed by `grace data calibrate --fit-disagreement`).
+TEST(TwinDisagreement, CoefficientsAreTheRidgeFitOnRealMannersDb) {
+  GRACE_SKIP_WITHOUT_MANNERSDB();
+  auto real = ReadMannersDbCsv(testing::MannersDbFile("not_normallized.csv"));
+  ASSERT_TRUE(real.ok());
+  const TwinModelParameters p = TwinParameters();
+  const DisagreementFit fit = FitDisagreementModel(*real, p.disagreement_ridge_alpha, p.disagreement_log_offset);
+  ASSERT_EQ(fit.coefficients.size(), p.disagreement_coefficients.size());
+  ASSERT_EQ(fit.feature_mean.size(), p.disagreement_feature_mean.size());
+  for (size_t j = 0; j < fit.feature_mean.size(); ++j) {
+    EXPECT_NEAR(fit.feature_mean[j], p.disagreement_feature_mean[j], 6e-5) << p.disagreement_features[j];
+  }
+  for (size_t s = 0; s < fit.coefficients.size(); ++s) {
+    for (size_t j = 0; j < fit.coefficients[s].size(); ++j) {
+      EXPECT_NEAR(fit.coefficients[s][j], p.disagreement_coefficients[s][j], 6e-4)
+          << "slot " << s << " feature " << p.disagreement_features[j];
+    }
+  }
+}
+
+TEST(TwinDisagreement, RidgeFitRecoversAKnownRelationship) {
+  // Scenes whose variance is set by one feature (arrow): the fit must find
+  // the log ratio on that feature and ~0 elsewhere.
+  GRACE_SKIP_WITHOUT_MANNERSDB();
+  auto real = ReadMannersDbCsv(testing::MannersDbFile("not_normallized.csv"));
+  ASSERT_TRUE(real.ok());
+  Dataset ds;
+  ds.kind = core::DatasetKind::kMannersDb;
+  ds.scenes = real->scenes;
+  for (size_t i = 0; i < ds.scenes.size(); ++i) {
+    // Two annotators: scores 2/4 (var 2) in arrow scenes, 3/4 (var 0.5) in circle scenes.
+    const bool arrow = ds.scenes[i].features[1] >= 0.5;
+    for (double s : {arrow ? 2.0 : 3.0, 4.0}) {
+      Annotation a;
+      a.scene_index = static_cast<int>(i);
+      a.scores.assign(8, s);
+      ds.annotations.push_back(a);
+    }
+  }
+  const DisagreementFit fit = FitDisagreementModel(ds, 1e-9, 0.0);
+  for (int slot = 0; slot < 8; ++slot) {
+    EXPECT_NEAR(fit.coefficients[slot][1], std::log(2.0 / 0.5), 1e-6);
+    EXPECT_NEAR(fit.intercept[slot], std::log(0.5), 1e-6);
+    for (int j : {0, 2, 3, 4, 5, 6, 7, 9, 10, 11}) EXPECT_NEAR(fit.coefficients[slot][j], 0.0, 1e-6) << j;
+  }
+}
 
 TEST(UncertainCluster, RealMannersDbShare) {
   GRACE_SKIP_WITHOUT_MANNERSDB();
