@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 
 #include "common/api/convert.h"
 #include "common/core/explanation.h"
@@ -29,6 +30,29 @@ std::optional<int> AnySlot(core::DatasetKind kind, core::Action action) {
 
 std::string KindName(core::DatasetKind kind) { return std::string(core::DatasetKindName(kind)); }
 
+// When the scores are exactly the actions of a whole scene of the other
+// dataset kind (8 MANNERS-DB actions sent to a MANNERS-DB+ model, or 9 to a
+// MANNERS-DB one), the request is fine and the deployment is not: the stack
+// serves scenes its autoencoder was not trained for. Returns that kind.
+std::optional<core::DatasetKind> OtherKindScene(const google::protobuf::RepeatedPtrField<grace::v1::ActionScore>& scores,
+                                                core::DatasetKind kind) {
+  const core::DatasetKind other =
+      kind == core::DatasetKind::kMannersDb ? core::DatasetKind::kMannersDbPlus : core::DatasetKind::kMannersDb;
+  if (scores.size() != core::ActionSlotCount(other)) return std::nullopt;
+  std::array<bool, core::kActionCount + 1> given{};
+  for (const auto& s : scores) {
+    const int a = static_cast<int>(s.action());
+    if (a <= 0 || a > core::kActionCount || given[a]) return std::nullopt;
+    given[a] = true;
+  }
+  for (bool circle : {true, false}) {
+    bool all = true;
+    for (core::Action a : core::SceneActions(other, circle)) all = all && given[static_cast<int>(a)];
+    if (all) return other;
+  }
+  return std::nullopt;
+}
+
 void AddScores(const Eigen::MatrixXf& scores, int row, const std::vector<core::Action>& actions,
                google::protobuf::RepeatedPtrField<grace::v1::ActionScore>* out) {
   out->Reserve(static_cast<int>(actions.size()));
@@ -53,6 +77,12 @@ void FillModelInfo(const rpc::Reloadable<ml::GraceModel>::Loaded& loaded, grace:
   details["has_explanations"] = loaded.model->has_explanations() ? "true" : "false";
 }
 
+// A kind mismatch (FAILED_PRECONDITION) names the model to replace.
+Status NameModelOnMismatch(const ml::GraceModel& model, Status status) {
+  if (status.code() != StatusCode::kFailedPrecondition) return status;
+  return status.WithContext("autoencoder model " + model.model_id());
+}
+
 grpc::Status NotLoaded() {
   return grpc::Status(grpc::StatusCode::UNAVAILABLE, "autoencoder model is not loaded yet (see --model)");
 }
@@ -63,6 +93,13 @@ Status ReadSlotScores(const google::protobuf::RepeatedPtrField<grace::v1::Action
                       core::DatasetKind kind, const std::string& field, Eigen::MatrixXf* out, int row,
                       std::vector<core::Action>* actions) {
   const int slots = core::ActionSlotCount(kind);
+  if (const auto other = OtherKindScene(scores, kind)) {
+    return FailedPrecondition(field + " has the " + std::to_string(scores.size()) + " actions of a " +
+                              KindName(*other) + " scene, but the loaded autoencoder serves " + KindName(kind) +
+                              " scenes (" + std::to_string(slots) + " actions); serve an autoencoder trained for " +
+                              KindName(*other) + " scenes (grace up --data real trains one for manners-db, "
+                              "--data twin for manners-db-plus)");
+  }
   std::array<int, core::kActionCount> given_at;
   given_at.fill(-1);
   actions->assign(slots, core::Action::kUnspecified);
@@ -108,8 +145,8 @@ Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest
   for (int i = 0; i < n; ++i) {
     const auto& item = request.items(i);
     const std::string where = "items[" + std::to_string(i) + "]";
-    GRACE_RETURN_IF_ERROR(
-        ReadSlotScores(item.llm_scores(), model.kind(), where + ".llm_scores", &scores, i, &actions[i]));
+    GRACE_RETURN_IF_ERROR(NameModelOnMismatch(
+        model, ReadSlotScores(item.llm_scores(), model.kind(), where + ".llm_scores", &scores, i, &actions[i])));
     const auto& explanation = item.explanation();
     if (explanation.labels_size() == 0 && !explanation.text().empty()) {
       return InvalidArgument(where +
@@ -148,8 +185,9 @@ Status ExplainBatch(const ml::GraceModel& model, const grace::v1::ExplainRequest
   Eigen::MatrixXf scores(n, model.slot_count());
   std::vector<std::vector<core::Action>> actions(n);
   for (int i = 0; i < n; ++i) {
-    GRACE_RETURN_IF_ERROR(ReadSlotScores(request.items(i).human_scores(), model.kind(),
-                                         "items[" + std::to_string(i) + "].human_scores", &scores, i, &actions[i]));
+    GRACE_RETURN_IF_ERROR(NameModelOnMismatch(
+        model, ReadSlotScores(request.items(i).human_scores(), model.kind(),
+                              "items[" + std::to_string(i) + "].human_scores", &scores, i, &actions[i])));
   }
   response->set_model_id(model.model_id());
   if (n == 0) return Status::Ok();
