@@ -36,10 +36,16 @@ class ReplayBackend final : public Backend {
   bool simulated() const override { return synthetic_; }
   bool cacheable() const override { return false; }
   std::string_view default_template() const override { return template_; }
+  // Replay files hold score answers only, no model to ask about free text:
+  // explanations are labelled by the deterministic keyword labeller (as
+  // with sim), so a replay stack still takes free-text explanations.
+  bool keyword_labeller() const override { return true; }
   std::map<std::string, std::string> Details() const override {
     std::string files;
     for (const auto& f : files_) files += (files.empty() ? "" : ",") + f;
-    return {{"replay_files", files}, {"replay_answers", std::to_string(answers_.size())}};
+    return {{"replay_files", files},
+            {"replay_answers", std::to_string(answers_.size())},
+            {"explanation_labeller", "keyword (not a language model)"}};
   }
 
   Status Load(const BackendConfig& config) {
@@ -79,8 +85,8 @@ class ReplayBackend final : public Backend {
   StatusOr<TopK> Query(const BackendQuery& q) override {
     if (!q.scene || q.action == core::Action::kUnspecified) {
       return FailedPrecondition(
-          "the replay backend can only answer scores it has recorded (it cannot label explanations); "
-          "use --backend sim, openai-chat or openai-completions for LabelExplanation");
+          "the replay backend answers only the score queries it has recorded (explanations are labelled by "
+          "the keyword labeller, not by a query)");
     }
     auto it = answers_.find({q.scene->id, q.action});
     if (it == answers_.end()) {
