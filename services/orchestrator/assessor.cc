@@ -316,7 +316,11 @@ class Job : public std::enable_shared_from_this<Job> {
 
   void ApplyCorrection(const grpc::Status& status, const grace::v1::CorrectResponse& response,
                        const std::vector<AssessItem*>& group, bool may_split) {
-    if (status.error_code() == grpc::StatusCode::INVALID_ARGUMENT && may_split && group.size() > 1) {
+    // FAILED_PRECONDITION: some scene does not fit the loaded autoencoder
+    // (8 vs 9 actions); asked one by one, only those scenes fail.
+    const bool per_scene = status.error_code() == grpc::StatusCode::INVALID_ARGUMENT ||
+                           status.error_code() == grpc::StatusCode::FAILED_PRECONDITION;
+    if (per_scene && may_split && group.size() > 1) {
       correct_pending_.fetch_add(static_cast<int>(group.size()), std::memory_order_acq_rel);
       for (AssessItem* item : group) Correct({item}, false);
       return JoinCorrect();
