@@ -3,9 +3,10 @@
 # missing and builds (scripts/setup.sh), trains the gate and the autoencoder
 # (real MANNERS-DB when ../shared/data/mannersdb is present, the synthetic
 # twin otherwise), starts the four services on loopback, scores a batch of
-# scenes through the orchestrator, prints the summary and a few lines of each
-# service's /metrics, and stops the services. Everything it starts is stopped
-# on any exit.
+# scenes through the orchestrator, sends a few uncertain scenes again with an
+# example free-text explanation (route UNCERTAIN_CORRECTED), prints the
+# summary and a few lines of each service's /metrics, and stops the
+# services. Everything it starts is stopped on any exit.
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${GRACE_BUILD_DIR:-$repo/build}
@@ -69,18 +70,35 @@ rm -f "$work/assessments.jsonl"
 say "first records ($work/assessments.jsonl)"
 head -n 2 "$work/assessments.jsonl" | cut -c1-400
 
-# One uncertain scene again, now with a person's explanation: the
-# autoencoder corrects the LLM scores. (With real MANNERS-DB the autoencoder
-# is trained on the twin -- real MANNERS-DB has no explanations -- and its 9
-# actions do not fit MANNERS-DB's 8, so this step runs on twin data only.)
-uncertain=$(grep -m1 -E '"route":"UNCERTAIN_(NEEDS_EXPLANATION|CORRECTED)"' "$work/assessments.jsonl" |
-  sed -E 's/.*"scene_id":"([^"]*)".*/\1/' || true)
-if [ "$real" = 1 ]; then
-  say "correction with explanations: skipped on real MANNERS-DB (it has no explanations; see grace assess --labels on the twin)"
-elif [ -n "$uncertain" ]; then
-  say "scene $uncertain with the explanation 'the robot is too close' (robot_proximity=close)"
-  "$grace" assess --orchestrator "$orchestrator" --from "$scenes" --scene-id "$uncertain" \
-    --labels robot_proximity=close
+# A few uncertain scenes again, now with an explanation: the llm service
+# labels the free text and the autoencoder corrects the LLM scores (route
+# UNCERTAIN_CORRECTED). Real MANNERS-DB has no explanations, so these are
+# EXAMPLE explanations written into this script, standing in for the answer
+# a person would give to the explanation request. With real MANNERS-DB the
+# autoencoder serves its 8 actions and was trained on the twin's MANNERS-DB
+# view (grace up says so).
+examples=(
+  "The robot is too close to the people."
+  "The people are busy listening to music; the robot should not disturb them."
+  "The room is crowded, so it is not safe for the robot to move around."
+)
+mapfile -t uncertain < <(
+  { grep -E '"route":"UNCERTAIN_NEEDS_EXPLANATION"' "$work/assessments.jsonl" || true
+    grep -E '"route":"UNCERTAIN_CORRECTED"' "$work/assessments.jsonl" || true; } |
+    sed -E 's/.*"scene_id":"([^"]*)".*/\1/' | head -n ${#examples[@]})
+if [ ${#uncertain[@]} -eq 0 ]; then
+  say "no uncertain scene in the batch: nothing to correct"
+else
+  say "${#uncertain[@]} uncertain scenes again, each with an EXAMPLE explanation supplied by this demo$([ "$real" = 1 ] && echo ' (MANNERS-DB has none)')"
+  echo "(free text -> labelled by the llm service -> the autoencoder corrects the LLM scores;"
+  echo " columns: llm = before, corrected = after, final = what the robot uses)"
+  [ "$real" = 1 ] && echo "(the other real scenes stay without explanation: CERTAIN or UNCERTAIN_NEEDS_EXPLANATION)"
+  for i in "${!uncertain[@]}"; do
+    echo
+    echo "example explanation (supplied by the demo): \"${examples[$i]}\""
+    "$grace" assess --orchestrator "$orchestrator" --from "$scenes" --scene-id "${uncertain[$i]}" \
+      --explanation-text "${examples[$i]}"
+  done
 fi
 
 say "a few lines of each service's /metrics"
@@ -88,8 +106,9 @@ for f in "$work"/*.port.json; do
   name=$(basename "$f" .port.json)
   port=$(sed -E 's/.*"metrics":([0-9]+).*/\1/' "$f")
   echo "-- $name (http://127.0.0.1:$port/metrics)"
-  curl -sf "http://127.0.0.1:$port/metrics" |
-    grep -E '^grace_(rpc_requests_total|route_total|model_info|llm_cache_lookups_total)' | head -n 6 || true
+  metrics=$(curl -sf "http://127.0.0.1:$port/metrics" || true)
+  grep -E '^grace_(rpc_requests_total|model_info|llm_cache_lookups_total)' <<<"$metrics" | head -n 5 || true
+  grep -E '^grace_route_total' <<<"$metrics" || true
 done
 
 say "stop the services"

@@ -7,6 +7,8 @@ target_compile_definitions(grace_itest_support PRIVATE GRACE_BINARY_DIR="${PROJE
 
 grace_add_test(integration_routes_test SOURCES routes_test.cc LIBS grace_itest_support)
 grace_add_test(integration_resilience_test SOURCES resilience_test.cc LIBS grace_itest_support)
+# Real MANNERS-DB (8 actions) through the stack `grace up --data real` builds.
+grace_add_test(integration_mannersdb_routes_test SOURCES mannersdb_routes_test.cc LIBS grace_itest_support)
 
 # The Python messages for the third-party client test (protoc --python_out;
 # the stubs are written by hand with grpc.Channel.unary_unary).
@@ -33,5 +35,6 @@ foreach(t grace grace-gate grace-ae grace-llm grace-orchestrator)
   if(TARGET ${t})
     add_dependencies(integration_routes_test ${t})
     add_dependencies(integration_resilience_test ${t})
+    add_dependencies(integration_mannersdb_routes_test ${t})
   endif()
 endforeach()

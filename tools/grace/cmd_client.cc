@@ -402,7 +402,9 @@ struct StackArgs {
 void AddStackFlags(CLI::App* cmd, StackArgs& a) {
   cmd->add_option("--dir", a.dir, "Working directory: artifacts, logs, port and state files")->capture_default_str();
   cmd->add_option("--data", a.data,
-                  "Training data: a file, a directory, or 'twin' (default: real MANNERS-DB when present, else the twin)");
+                  "Training data: real (MANNERS-DB: gate on the real scenes, autoencoder on the SYNTHETIC twin's "
+                  "8-action MANNERS-DB view), twin (MANNERS-DB+ twin, 9 actions), a file or a directory "
+                  "(default: real when present, else twin)");
   cmd->add_option("--gate-model", a.gate_model, "Gate artifact (default DIR/gate.model, trained when missing)");
   cmd->add_option("--ae-model", a.ae_model, "Autoencoder artifact (default DIR/ae.model, trained when missing)");
   cmd->add_option("--llm-backend", a.llm_backend,
@@ -440,8 +442,17 @@ StatusOr<std::unique_ptr<client::Stack>> BringUp(const StackArgs& a, client::Dat
   o.work_dir = dir;
   o.gate_model = a.gate_model.empty() ? dir + "/gate.model" : a.gate_model;
   o.ae_model = a.ae_model.empty() ? dir + "/ae.model" : a.ae_model;
+  std::cerr << "serving " << client::KindDescription(data->kind) << " scenes; gate and autoencoder are trained for them\n";
+  // Default artifacts trained for the other kind of scene (say, a --dir
+  // that served the twin before) are retrained; named ones are refused.
+  plan.replace_mismatched = a.gate_model.empty();
   GRACE_RETURN_IF_ERROR(client::EnsureGateArtifact(plan, o.gate_model));
+  plan.replace_mismatched = a.ae_model.empty();
   GRACE_RETURN_IF_ERROR(client::EnsureAeArtifact(plan, o.ae_model));
+  for (const auto& [what, path] : {std::pair{"gate", o.gate_model}, std::pair{"autoencoder", o.ae_model}}) {
+    auto info = client::ReadArtifactInfo(path);
+    std::cerr << what << ": " << path << " (" << (info.ok() ? info->ToString() : info.status().message()) << ")\n";
+  }
   std::string backend = a.llm_backend;
   if (backend == "auto") backend = data->real && !data->llm_results.empty() ? "replay" : "sim";
   o.llm_args = {"--backend", backend};
@@ -462,17 +473,6 @@ StatusOr<std::unique_ptr<client::Stack>> BringUp(const StackArgs& a, client::Dat
   o.log_level = a.log_level;
   if (data_out) *data_out = *data;
   return client::Stack::Start(o);
-}
-
-int WaitForStopSignal() {
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &set, nullptr);
-  int sig = 0;
-  sigwait(&set, &sig);
-  return sig;
 }
 
 void RunUpCommand(const StackArgs& a) {
