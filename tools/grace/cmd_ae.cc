@@ -3,16 +3,13 @@
 //   grace eval scores  Table III (scene-feature models; LLM-score correctors)
 //   grace train ae     train one corrector and write its artifact
 //   grace explain      most likely explanations for human scores (Figure 3)
-#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
-#include <mutex>
 #include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -238,19 +235,11 @@ int RunEvalScores(const EvalScoresArgs& a) {
   opt.on_model = [&](const std::string& what) {
     if (what.rfind("llm ", 0) != 0 && what.rfind("train-mean ", 0) != 0) progress.Add(1);
   };
-  std::vector<std::optional<StatusOr<ml::ApproachResult>>> results(jobs.size());
-  std::atomic<size_t> next{0};
+  std::vector<ml::ApproachJob> tasks;
+  for (const auto& j : jobs) tasks.push_back({j.approach, j.llm >= 0 ? &llms[j.llm] : nullptr});
   const auto start = std::chrono::steady_clock::now();
-  auto worker = [&] {
-    for (size_t i = next++; i < jobs.size(); i = next++) {
-      const auto& j = jobs[i];
-      results[i] = ml::EvaluateApproach(*ds, j.llm >= 0 ? &llms[j.llm] : nullptr, j.approach, opt);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, a.threads); ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
+  // One task per (approach, outer fold) on the pool; same results as one by one.
+  std::vector<StatusOr<ml::ApproachResult>> results = ml::EvaluateApproaches(*ds, tasks, opt, a.threads);
   progress.Finish();
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
@@ -266,17 +255,17 @@ int RunEvalScores(const EvalScoresArgs& a) {
   std::cout << "Left: from scene features\n";
   for (size_t i = 0; i < jobs.size(); ++i) {
     if (jobs[i].llm >= 0) continue;
-    if (!results[i]->ok()) return FailWith("eval scores", results[i]->status());
-    PrintResult(results[i]->value());
-    out["feature_models"].push_back(results[i]->value().ToJson());
+    if (!results[i].ok()) return FailWith("eval scores", results[i].status());
+    PrintResult(results[i].value());
+    out["feature_models"].push_back(results[i].value().ToJson());
   }
   for (size_t l = 0; l < llms.size(); ++l) {
     std::cout << "Right: correcting " << llms[l].name << (llms[l].synthetic || ds->synthetic ? "  [SYNTHETIC]" : "") << "\n";
     for (size_t i = 0; i < jobs.size(); ++i) {
       if (jobs[i].llm != static_cast<int>(l)) continue;
-      if (!results[i]->ok()) return FailWith("eval scores", results[i]->status());
-      PrintResult(results[i]->value());
-      out["correctors"].push_back(results[i]->value().ToJson());
+      if (!results[i].ok()) return FailWith("eval scores", results[i].status());
+      PrintResult(results[i].value());
+      out["correctors"].push_back(results[i].value().ToJson());
     }
   }
   std::cout << fmt::format("({:.0f} s)\n", secs);
@@ -425,7 +414,7 @@ void Register(CLI::App& root) {
   sc->add_option("--inner-folds", s->inner, "Inner folds")->default_val(5);
   sc->add_option("--max-epochs", s->max_epochs, "Epoch limit")->default_val(200);
   sc->add_option("--seed", s->seed, "Seed of folds, initialisation and shuffling")->default_val(0);
-  sc->add_option("--threads", s->threads, "Approaches trained in parallel")->default_val(1);
+  sc->add_option("--threads", s->threads, "Models trained in parallel (one task per approach and outer fold)")->default_val(1);
   sc->add_option("--json", s->json_out, "Also write the tables as JSON");
   sc->add_option("--export-folds", s->export_folds,
                  "Write the first LLM's samples with their folds (CSV) for tests/common/ml/torch_reference.py");

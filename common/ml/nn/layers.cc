@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "common/ml/nn/dense_kernels.h"
+
 namespace grace::ml::nn {
 
 std::string_view ActivationName(Activation a) {
@@ -63,11 +65,21 @@ void Dense::InitTorchDefault(Rng& rng) {
 
 void Dense::Forward(const Matrix& x, Matrix& y) const {
   y.resize(weight.rows(), x.cols());
+  if (kernels::UseAvx2()) {
+    kernels::avx2::DenseForward(weight.data(), bias.data(), x.data(), y.data(), weight.rows(), weight.cols(), x.cols());
+    return;
+  }
   y.noalias() = weight * x;
   y.colwise() += bias;
 }
 
 void Dense::Backward(const Matrix& x, const Matrix& dy, Matrix* dx) {
+  if (kernels::UseAvx2()) {
+    if (dx != nullptr) dx->resize(weight.cols(), dy.cols());
+    kernels::avx2::DenseBackward(weight.data(), x.data(), dy.data(), grad_weight.data(), grad_bias.data(),
+                                 dx != nullptr ? dx->data() : nullptr, weight.rows(), weight.cols(), dy.cols());
+    return;
+  }
   grad_weight.noalias() = dy * x.transpose();
   grad_bias.noalias() = dy.rowwise().sum();
   if (dx != nullptr) {

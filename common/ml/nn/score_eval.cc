@@ -1,13 +1,17 @@
 #include "common/ml/nn/score_eval.h"
 
+#include <atomic>
 #include <cmath>
 #include <fstream>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <sstream>
+#include <thread>
 
 #include "common/data/sim_llm.h"
 #include "common/data/splits.h"
+#include "common/ml/nn/dense_kernels.h"
 #include "common/ml/nn/mlp.h"
 
 namespace grace::ml {
@@ -268,7 +272,8 @@ nlohmann::json ProtocolJson(const EvalOptions& o) {
                             {"hidden", {128, 64}},
                             {"activation", "relu"},
                             {"output", "sigmoid on (s-1)/4"}}},
-          {"correction_test_input", "(c0, S_LLM, E_human); explanation generation pairs are training-only"}};
+          {"correction_test_input", "(c0, S_LLM, E_human); explanation generation pairs are training-only"},
+          {"dense_kernels", std::string(nn::kernels::Active())}};
 }
 
 namespace {
@@ -436,80 +441,196 @@ std::vector<int> Participating(const data::Dataset& ds, const LlmScores* llm, Ap
 
 }  // namespace
 
-StatusOr<ApproachResult> EvaluateApproach(const data::Dataset& dataset, const LlmScores* llm, Approach approach,
-                                          const EvalOptions& o) {
+namespace {
+
+// One approach's participating annotations and outer folds.
+struct Plan {
+  std::vector<int> annotations;
+  std::vector<int> groups;
+  std::vector<data::Fold> outer;
+};
+
+StatusOr<Plan> PlanApproach(const data::Dataset& dataset, const LlmScores* llm, Approach approach,
+                            const EvalOptions& o) {
   if (UsesLlm(approach) && llm == nullptr)
     return FailedPrecondition(std::string(ApproachName(approach)) + " needs LLM scores (--llm or --llm-results)");
-  const std::vector<int> annotations = Participating(dataset, llm, approach);
-  if (annotations.empty())
+  Plan plan;
+  plan.annotations = Participating(dataset, llm, approach);
+  if (plan.annotations.empty())
     return FailedPrecondition(std::string(ApproachName(approach)) +
                               (NeedsExplanations(approach) ? ": no annotation with explanations and LLM scores"
                                                            : ": no annotation with LLM scores"));
-  const std::vector<int> groups = SceneIndicesOf(dataset, annotations);
-  const auto outer = data::GroupKFold(groups, o.outer_folds, o.seed);
-  if (outer.empty()) return FailedPrecondition("fewer scenes than outer folds");
+  plan.groups = SceneIndicesOf(dataset, plan.annotations);
+  plan.outer = data::GroupKFold(plan.groups, o.outer_folds, o.seed);
+  if (plan.outer.empty()) return FailedPrecondition("fewer scenes than outer folds");
+  return plan;
+}
+
+// What one outer fold contributes: its test annotations, their predictions
+// and the fold's details. Folds are independent (own seeds), so they can run
+// in any order or in parallel; Finish adds them in fold order.
+struct FoldOutcome {
+  std::vector<int> test;
+  std::vector<std::vector<double>> pred;
+  nlohmann::json detail;
+};
+
+StatusOr<FoldOutcome> RunFold(const data::Dataset& dataset, const LlmScores* llm, Approach approach,
+                              const EvalOptions& o, const Plan& plan, size_t k) {
+  const std::vector<int> train = Pick(plan.annotations, plan.outer[k].train);
+  FoldOutcome f;
+  f.test = Pick(plan.annotations, plan.outer[k].test);
+  f.detail = {{"outer", k}, {"train_annotations", train.size()}, {"test_annotations", f.test.size()}};
+  std::unique_ptr<Trained> best;
+  const bool trains = approach != Approach::kTrainMean && approach != Approach::kRawLlm;
+  if (trains) {
+    const auto inner = data::GroupKFold(SceneIndicesOf(dataset, train), o.inner_folds, o.seed + 1 + k);
+    if (inner.empty()) return FailedPrecondition("fewer scenes than inner folds in outer fold " + std::to_string(k));
+    double best_score = std::numeric_limits<double>::infinity();
+    size_t best_point = 0;
+    for (size_t g = 0; g < o.grid.size(); ++g) {
+      double sum = 0;
+      std::unique_ptr<Trained> first;
+      const int rounds = std::max(1, std::min<int>(o.inner_rounds, static_cast<int>(inner.size())));
+      for (int r = 0; r < rounds; ++r) {
+        auto t = std::make_unique<Trained>(TrainOne(dataset, llm, approach, o.grid[g], Pick(train, inner[r].train),
+                                                    Pick(train, inner[r].test), o, o.seed * 7919 + k * 31 + r));
+        sum += t->val_loss;
+        if (r == 0) first = std::move(t);
+      }
+      const double mean = sum / rounds;
+      if (mean < best_score) {
+        best_score = mean;
+        best_point = g;
+        best = std::move(first);
+      }
+    }
+    f.detail["grid_point"] = o.grid[best_point].ToJson();
+    f.detail["val_loss"] = best_score;
+    f.detail["epochs"] = best->report.epochs;
+    f.detail["best_epoch"] = best->report.best_epoch;
+    f.detail["final_lr"] = best->report.final_lr;
+    f.detail["validation_annotations"] = inner[0].test.size();
+  }
+  f.pred = Predict(dataset, llm, approach, best.get(), train, f.test);
+  if (o.on_model) o.on_model(std::string(ApproachName(approach)) + " fold " + std::to_string(k + 1));
+  return f;
+}
+
+ApproachResult Finish(const data::Dataset& dataset, const LlmScores* llm, Approach approach, const Plan& plan,
+                      std::vector<FoldOutcome>& folds) {
   ApproachResult result;
   result.approach = approach;
   result.llm = UsesLlm(approach) ? llm->name : "";
-  result.annotations = static_cast<int>(annotations.size());
+  result.annotations = static_cast<int>(plan.annotations.size());
   {
-    std::vector<int> g = groups;
+    std::vector<int> g = plan.groups;
     std::sort(g.begin(), g.end());
     result.scenes = static_cast<int>(std::unique(g.begin(), g.end()) - g.begin());
   }
   RegressionAccumulator acc;
-  const bool trains = approach != Approach::kTrainMean && approach != Approach::kRawLlm;
-  for (size_t k = 0; k < outer.size(); ++k) {
-    const std::vector<int> train = Pick(annotations, outer[k].train);
-    const std::vector<int> test = Pick(annotations, outer[k].test);
-    nlohmann::json detail = {{"outer", k}, {"train_annotations", train.size()}, {"test_annotations", test.size()}};
-    std::unique_ptr<Trained> best;
-    if (trains) {
-      const auto inner = data::GroupKFold(SceneIndicesOf(dataset, train), o.inner_folds, o.seed + 1 + k);
-      if (inner.empty()) return FailedPrecondition("fewer scenes than inner folds in outer fold " + std::to_string(k));
-      double best_score = std::numeric_limits<double>::infinity();
-      size_t best_point = 0;
-      for (size_t g = 0; g < o.grid.size(); ++g) {
-        double sum = 0;
-        std::unique_ptr<Trained> first;
-        const int rounds = std::max(1, std::min<int>(o.inner_rounds, static_cast<int>(inner.size())));
-        for (int r = 0; r < rounds; ++r) {
-          auto t = std::make_unique<Trained>(TrainOne(dataset, llm, approach, o.grid[g], Pick(train, inner[r].train),
-                                                      Pick(train, inner[r].test), o, o.seed * 7919 + k * 31 + r));
-          sum += t->val_loss;
-          if (r == 0) first = std::move(t);
-        }
-        const double mean = sum / rounds;
-        if (mean < best_score) {
-          best_score = mean;
-          best_point = g;
-          best = std::move(first);
-        }
-      }
-      detail["grid_point"] = o.grid[best_point].ToJson();
-      detail["val_loss"] = best_score;
-      detail["epochs"] = best->report.epochs;
-      detail["best_epoch"] = best->report.best_epoch;
-      detail["final_lr"] = best->report.final_lr;
-      detail["validation_annotations"] = inner[0].test.size();
-    }
-    const auto pred = Predict(dataset, llm, approach, best.get(), train, test);
+  for (auto& f : folds) {
     acc.BeginFold();
     std::vector<double> ft, fp;
-    for (size_t i = 0; i < test.size(); ++i) {
+    for (size_t i = 0; i < f.test.size(); ++i) {
       for (int s = 0; s < dataset.slot_count(); ++s) {
-        acc.Add(dataset.annotations[test[i]].scores[s], pred[i][s]);
-        ft.push_back(dataset.annotations[test[i]].scores[s]);
-        fp.push_back(pred[i][s]);
+        acc.Add(dataset.annotations[f.test[i]].scores[s], f.pred[i][s]);
+        ft.push_back(dataset.annotations[f.test[i]].scores[s]);
+        fp.push_back(f.pred[i][s]);
       }
     }
     result.fold_rmse.push_back(Rmse(ft, fp));
-    detail["rmse"] = result.fold_rmse.back();
-    result.fold_details.push_back(detail);
-    if (o.on_model) o.on_model(std::string(ApproachName(approach)) + " fold " + std::to_string(k + 1));
+    f.detail["rmse"] = result.fold_rmse.back();
+    result.fold_details.push_back(std::move(f.detail));
   }
   result.scores = acc.Scores();
   return result;
+}
+
+// Rough relative cost of one fold, to start the longest tasks first.
+double FoldCost(Approach a) {
+  switch (a) {
+    case Approach::kTrainMean:
+    case Approach::kRawLlm: return 0.0;
+    case Approach::kMlp: return 0.5;
+    case Approach::kAe:
+    case Approach::kDae: return 1.0;
+    case Approach::kVae: return 1.5;
+    case Approach::kGrace:
+    case Approach::kGraceN: return 3.0;
+  }
+  return 1.0;
+}
+
+}  // namespace
+
+StatusOr<ApproachResult> EvaluateApproach(const data::Dataset& dataset, const LlmScores* llm, Approach approach,
+                                          const EvalOptions& o) {
+  auto plan = PlanApproach(dataset, llm, approach, o);
+  if (!plan.ok()) return plan.status();
+  std::vector<FoldOutcome> folds;
+  for (size_t k = 0; k < plan->outer.size(); ++k) {
+    auto f = RunFold(dataset, llm, approach, o, *plan, k);
+    if (!f.ok()) return f.status();
+    folds.push_back(std::move(*f));
+  }
+  return Finish(dataset, llm, approach, *plan, folds);
+}
+
+std::vector<StatusOr<ApproachResult>> EvaluateApproaches(const data::Dataset& dataset,
+                                                         const std::vector<ApproachJob>& jobs, const EvalOptions& o,
+                                                         int threads) {
+  std::vector<std::optional<StatusOr<Plan>>> plans(jobs.size());
+  struct Task {
+    size_t job, fold;
+    double cost;
+  };
+  std::vector<Task> tasks;
+  for (size_t j = 0; j < jobs.size(); ++j) {
+    plans[j] = PlanApproach(dataset, jobs[j].llm, jobs[j].approach, o);
+    if (!plans[j]->ok()) continue;
+    for (size_t k = 0; k < (*plans[j])->outer.size(); ++k) tasks.push_back({j, k, FoldCost(jobs[j].approach)});
+  }
+  // Longest first (stable: equal costs keep job order), so the pool does
+  // not end waiting on one long task.
+  std::stable_sort(tasks.begin(), tasks.end(), [](const Task& a, const Task& b) { return a.cost > b.cost; });
+  std::vector<std::vector<std::optional<StatusOr<FoldOutcome>>>> outcomes(jobs.size());
+  for (size_t j = 0; j < jobs.size(); ++j)
+    if (plans[j]->ok()) outcomes[j].resize((*plans[j])->outer.size());
+  std::atomic<size_t> next{0};
+  auto worker = [&] {
+    for (size_t i = next++; i < tasks.size(); i = next++) {
+      const Task& t = tasks[i];
+      outcomes[t.job][t.fold] =
+          RunFold(dataset, jobs[t.job].llm, jobs[t.job].approach, o, **plans[t.job], t.fold);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  std::vector<StatusOr<ApproachResult>> results;
+  for (size_t j = 0; j < jobs.size(); ++j) {
+    if (!plans[j]->ok()) {
+      results.push_back(plans[j]->status());
+      continue;
+    }
+    std::vector<FoldOutcome> folds;
+    Status failed = Status::Ok();
+    for (auto& f : outcomes[j]) {
+      if (!f->ok()) {
+        failed = f->status();
+        break;
+      }
+      folds.push_back(std::move(**f));
+    }
+    if (!failed.ok()) {
+      results.push_back(failed);
+      continue;
+    }
+    results.push_back(Finish(dataset, jobs[j].llm, jobs[j].approach, **plans[j], folds));
+  }
+  return results;
 }
 
 std::string TrainingDataHash(const data::Dataset& ds, const LlmScores* llm, const std::vector<int>& annotations) {
@@ -583,6 +704,7 @@ StatusOr<std::unique_ptr<GraceModel>> TrainCorrector(const data::Dataset& datase
                       {"train_annotations", train.size()},
                       {"validation_annotations", val.size()},
                       {"validation_split", "GroupKFold(5) fold 0 by scene"},
+                      {"dense_kernels", std::string(nn::kernels::Active())},
                       {"options", [&] {
                          auto j = options.train.ToJson();
                          j["lr"] = options.point.lr;

@@ -119,6 +119,18 @@ struct ApproachResult {
 StatusOr<ApproachResult> EvaluateApproach(const data::Dataset& dataset, const LlmScores* llm, Approach approach,
                                           const EvalOptions& options);
 
+// Several approaches at once on a pool of `threads`, one task per (approach,
+// outer fold), the most expensive tasks first. Each fold has its own seeds,
+// so the results are identical to EvaluateApproach one by one, in any
+// thread count. One result per job, in job order.
+struct ApproachJob {
+  Approach approach;
+  const LlmScores* llm = nullptr;  // null for feature-based approaches
+};
+std::vector<StatusOr<ApproachResult>> EvaluateApproaches(const data::Dataset& dataset,
+                                                         const std::vector<ApproachJob>& jobs,
+                                                         const EvalOptions& options, int threads);
+
 // The protocol and architecture choices, for JSON outputs and artifacts.
 nlohmann::json ProtocolJson(const EvalOptions& options);
 nn::AeConfig ConfigFor(Approach approach, int slots, const GridPoint& point);

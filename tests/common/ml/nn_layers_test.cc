@@ -1,12 +1,17 @@
 // Gradient checks against central finite differences (in double, through a
 // float network, so tolerances are relative ~1e-2), Adam against hand
 // computation, schedulers, tensor serialisation.
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "common/ml/nn/adam.h"
 #include "common/ml/nn/autoencoder.h"
+#include "common/ml/nn/dense_kernels.h"
 #include "common/ml/nn/layers.h"
 #include "common/ml/nn/losses.h"
 #include "common/ml/nn/tensor_io.h"
@@ -71,6 +76,76 @@ TEST(DenseTest, ForwardIsWxPlusB) {
   EXPECT_FLOAT_EQ(y(0, 0), -0.5f);
   EXPECT_FLOAT_EQ(y(1, 0), -2.0f);
   EXPECT_FLOAT_EQ(y(2, 0), -1.0f);
+}
+
+// The AVX2 + FMA build of the dense products agrees with plain Eigen (in
+// double) to float rounding, on shapes that are not multiples of the
+// vector width, and the portable build is what GRACE_NN_KERNELS selects.
+TEST(DenseKernelsTest, Avx2MatchesReferenceProducts) {
+  if (!kernels::UseAvx2()) GTEST_SKIP() << "dense kernels: " << kernels::Active() << " (no AVX2 build or CPU support)";
+  Rng rng(11);
+  for (const auto [out, in, n] : {std::array<int, 3>{37, 129, 33}, {9, 64, 1}, {256, 64, 256}}) {
+    const Matrix w = RandomMatrix(out, in, rng), x = RandomMatrix(in, n, rng), dy = RandomMatrix(out, n, rng);
+    const Vector b = RandomMatrix(out, 1, rng);
+    Matrix y(out, n), gw(out, in), dx(in, n);
+    Vector gb(out);
+    kernels::avx2::DenseForward(w.data(), b.data(), x.data(), y.data(), out, in, n);
+    kernels::avx2::DenseBackward(w.data(), x.data(), dy.data(), gw.data(), gb.data(), dx.data(), out, in, n);
+    const Eigen::MatrixXd wd = w.cast<double>(), xd = x.cast<double>(), dyd = dy.cast<double>();
+    Eigen::MatrixXd y_ref = wd * xd;
+    y_ref.colwise() += b.cast<double>();
+    const double tol = 1e-5 * std::sqrt(static_cast<double>(std::max({in, n, out})));
+    EXPECT_LT((y.cast<double>() - y_ref).cwiseAbs().maxCoeff(), tol) << out << "x" << in << "x" << n;
+    EXPECT_LT((gw.cast<double>() - dyd * xd.transpose()).cwiseAbs().maxCoeff(), tol);
+    EXPECT_LT((gb.cast<double>() - dyd.rowwise().sum()).cwiseAbs().maxCoeff(), tol);
+    EXPECT_LT((dx.cast<double>() - wd.transpose() * dyd).cwiseAbs().maxCoeff(), tol);
+    // No dx wanted: gradients still written.
+    Matrix gw2 = Matrix::Zero(out, in);
+    Vector gb2 = Vector::Zero(out);
+    kernels::avx2::DenseBackward(w.data(), x.data(), dy.data(), gw2.data(), gb2.data(), nullptr, out, in, n);
+    EXPECT_EQ(gw2, gw);
+    EXPECT_EQ(gb2, gb);
+  }
+  EXPECT_EQ(kernels::Active(), "avx2-fma");
+}
+
+// Training must not depend on where buffers happen to be in memory: the
+// AVX2 products give bit-identical results on buffers shifted by 4..28 bytes.
+TEST(DenseKernelsTest, Avx2ResultsDoNotDependOnAlignment) {
+  if (!kernels::UseAvx2()) GTEST_SKIP() << "dense kernels: " << kernels::Active();
+  Rng rng(12);
+  const int out = 37, in = 129, n = 32;
+  const Matrix w = RandomMatrix(out, in, rng), x = RandomMatrix(in, n, rng), dy = RandomMatrix(out, n, rng);
+  const Vector b = RandomMatrix(out, 1, rng);
+  auto run = [&](int shift) {
+    // Copies of every input and output at `shift` floats past a 64-byte boundary.
+    std::vector<float> buf(8 * 4096 + 64);
+    float* base = buf.data() + ((64 - reinterpret_cast<uintptr_t>(buf.data()) % 64) / sizeof(float)) % 16;
+    float* p = base + shift;
+    auto take = [&](const float* src, long size) {
+      float* dst = p;
+      if (src != nullptr) std::copy(src, src + size, dst);
+      p += ((size + 15) / 16) * 16;
+      return dst;
+    };
+    const float* W = take(w.data(), w.size());
+    const float* B = take(b.data(), b.size());
+    const float* X = take(x.data(), x.size());
+    const float* DY = take(dy.data(), dy.size());
+    float* Y = take(nullptr, out * n);
+    float* GW = take(nullptr, out * in);
+    float* GB = take(nullptr, out);
+    float* DX = take(nullptr, in * n);
+    kernels::avx2::DenseForward(W, B, X, Y, out, in, n);
+    kernels::avx2::DenseBackward(W, X, DY, GW, GB, DX, out, in, n);
+    std::vector<float> all(Y, Y + out * n);
+    all.insert(all.end(), GW, GW + out * in);
+    all.insert(all.end(), GB, GB + out);
+    all.insert(all.end(), DX, DX + in * n);
+    return all;
+  };
+  const auto aligned = run(0);
+  for (int shift = 1; shift < 8; ++shift) EXPECT_EQ(run(shift), aligned) << "shift " << shift << " floats";
 }
 
 TEST(DenseTest, TorchDefaultInitBounds) {
