@@ -198,18 +198,19 @@ Status ValidateScene(const Scene& scene, std::string_view field) {
   for (int i = 0; i < kSceneFeatureCount; ++i) {
     const FeatureSpec& spec = kFeatures[i];
     const double v = scene.features[i];
-    const std::string where = f + ".features[" + std::to_string(i) + "] (" + std::string(spec.key) + ")";
-    if (!std::isfinite(v)) return InvalidArgument(where + " is " + FormatValue(v) + ", expected a finite number");
+    // Built only for a message: every service validates every scene it gets.
+    const auto where = [&] { return f + ".features[" + std::to_string(i) + "] (" + std::string(spec.key) + ")"; };
+    if (!std::isfinite(v)) return InvalidArgument(where() + " is " + FormatValue(v) + ", expected a finite number");
     const bool sentinel = (spec.kind == K::kDirection && v == kAbsentDirection) ||
                           ((spec.kind == K::kDistance || spec.kind == K::kRadius) && v == kAbsentDistance);
     if (sentinel) continue;
     if (v < spec.min || v > spec.max) {
       std::string range = "[" + FormatValue(spec.min) + ", " + FormatValue(spec.max) + "]";
       if (spec.kind == K::kDirection) range += " or " + FormatValue(kAbsentDirection) + " (absent)";
-      return InvalidArgument(where + " is " + FormatValue(v) + ", expected " + range);
+      return InvalidArgument(where() + " is " + FormatValue(v) + ", expected " + range);
     }
     if ((spec.kind == K::kFlag || spec.kind == K::kCount) && v != std::floor(v)) {
-      return InvalidArgument(where + " is " + FormatValue(v) + ", expected a whole number");
+      return InvalidArgument(where() + " is " + FormatValue(v) + ", expected a whole number");
     }
   }
   if (scene.features[kUsingCircleIndex] + scene.features[kUsingArrowIndex] != 1.0) {

@@ -1,3 +1,4 @@
 add_library(grace_rpc STATIC server.cc metrics.cc channel.cc health.cc)
 target_link_libraries(grace_rpc PUBLIC grace_core gRPC::grpc++ gRPC::grpc++_reflection
-  prometheus-cpp::pull CLI11::CLI11 spdlog::spdlog fmt::fmt)
+  prometheus-cpp::pull CLI11::CLI11 spdlog::spdlog fmt::fmt
+  PRIVATE absl::synchronization)

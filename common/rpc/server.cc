@@ -1,5 +1,7 @@
 #include "common/rpc/server.h"
 
+#include <absl/synchronization/mutex.h>
+
 #include <signal.h>
 
 #include <chrono>
@@ -124,6 +126,10 @@ Server::~Server() {
 void Server::AddService(grpc::Service* service) { services_.push_back(service); }
 
 Status Server::Start() {
+  // Debian's Abseil is built without NDEBUG, so every absl::Mutex that gRPC
+  // takes also updates a lock-order graph for deadlock reports (a few % of
+  // each service's CPU under load). Lock order is not ours to check here.
+  absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;

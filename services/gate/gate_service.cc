@@ -56,7 +56,9 @@ Status ClassifyScenes(const ml::GatePredictor& model, const grace::v1::ClassifyR
 
 GateService::GateService(std::string model_path, rpc::Metrics* metrics)
     : model_(std::move(model_path), &ml::GatePredictor::Load,
-             [](const ml::GatePredictor& m) { return m.model_id(); }, metrics) {}
+             [](const ml::GatePredictor& m) { return m.model_id(); }, metrics) {
+  SetMessageAllocatorFor_Classify(&classify_messages_);
+}
 
 grpc::ServerUnaryReactor* GateService::Classify(grpc::CallbackServerContext* context,
                                                 const grace::v1::ClassifyRequest* request,

@@ -12,6 +12,7 @@
 
 #include "common/core/status.h"
 #include "common/ml/gate_artifact.h"
+#include "common/rpc/arena_allocator.h"
 #include "common/rpc/metrics.h"
 #include "common/rpc/reloadable.h"
 #include "grace/v1/gate.grpc.pb.h"
@@ -42,6 +43,7 @@ class GateService final : public grace::v1::GateService::CallbackService {
 
  private:
   rpc::Reloadable<ml::GatePredictor> model_;
+  rpc::ArenaMessageAllocator<grace::v1::ClassifyRequest, grace::v1::ClassifyResponse> classify_messages_;
 };
 
 }  // namespace grace::services::gate

@@ -7,6 +7,7 @@
 #include <mutex>
 
 #include "common/api/convert.h"
+#include "services/orchestrator/call.h"
 
 namespace grace::services::orchestrator {
 namespace {
@@ -19,16 +20,6 @@ std::string ActionName(core::Action a) { return grace::v1::Action_Name(api::Acti
 core::DatasetKind KindOf(const core::Scene& scene) {
   return scene.robot == core::Robot::kUnspecified ? core::DatasetKind::kMannersDb : core::DatasetKind::kMannersDbPlus;
 }
-
-// One backend call's context, request and response, alive until its
-// callback has run.
-template <typename Req, typename Resp>
-struct Call {
-  grpc::ClientContext context;
-  Req request;
-  Resp response;
-  grpc::Status status;
-};
 
 // Starts an async call; done(call) runs on a gRPC thread when it completes.
 template <typename Req, typename Resp, typename Start, typename Done>
@@ -89,6 +80,7 @@ class Job : public std::enable_shared_from_this<Job> {
     auto llm = std::make_shared<Call<grace::v1::ScoreRequest, grace::v1::ScoreResponse>>();
     gate->request.mutable_scenes()->Reserve(static_cast<int>(live_.size()));
     llm->request.mutable_scenes()->Reserve(static_cast<int>(live_.size()));
+    llm->request.set_omit_top_k(true);  // the routes need expected scores only
     bool same_actions = true;
     for (AssessItem* item : live_) {
       api::SceneToProto(item->scene, gate->request.add_scenes());
@@ -216,6 +208,7 @@ class Job : public std::enable_shared_from_this<Job> {
     if (!need_scores.empty()) {
       auto call = std::make_shared<Call<grace::v1::ScoreRequest, grace::v1::ScoreResponse>>();
       for (AssessItem* item : need_scores) api::SceneToProto(item->scene, call->request.add_scenes());
+      call->request.set_omit_top_k(true);
       Invoke(b_, Backend::kLlm, deadline_, call,
              [this](auto* c, auto* q, auto* r, auto cb) { b_->llm().async()->Score(c, q, r, std::move(cb)); },
              [self, need_scores](auto& done) {

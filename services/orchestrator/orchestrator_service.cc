@@ -6,6 +6,7 @@
 
 #include "common/api/convert.h"
 #include "common/rpc/channel.h"
+#include "services/orchestrator/call.h"
 
 namespace grace::services::orchestrator {
 namespace {
@@ -150,13 +151,6 @@ class StreamReactor final : public grpc::ServerBidiReactor<AssessRequest, Assess
   std::atomic<int> refs_{1};
 };
 
-template <typename Req, typename Resp>
-struct Call {
-  grpc::ClientContext context;
-  Req request;
-  Resp response;
-};
-
 // The human scores of an Explain call in the scene's slot order.
 Status ReadHumanScores(const grace::v1::ExplainScoresRequest& request, const core::Scene& scene,
                        grace::v1::ExplainInput* out) {
@@ -198,7 +192,10 @@ Status ReadHumanScores(const grace::v1::ExplainScoresRequest& request, const cor
 OrchestratorService::OrchestratorService(std::unique_ptr<Backends> backends, AssessOptions options,
                                          prometheus::Registry* registry)
     : backends_(std::move(backends)), assessor_(backends_.get(), options, registry),
-      started_at_unix_ms_(NowUnixMs()) {}
+      started_at_unix_ms_(NowUnixMs()) {
+  SetMessageAllocatorFor_Assess(&assess_messages_);
+  SetMessageAllocatorFor_AssessBatch(&batch_messages_);
+}
 
 grpc::ServerUnaryReactor* OrchestratorService::Assess(grpc::CallbackServerContext* context,
                                                       const AssessRequest* request, AssessResponse* response) {

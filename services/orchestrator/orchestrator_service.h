@@ -8,6 +8,7 @@
 
 #include <prometheus/registry.h>
 
+#include "common/rpc/arena_allocator.h"
 #include "grace/v1/orchestrator.grpc.pb.h"
 #include "services/orchestrator/assessor.h"
 #include "services/orchestrator/backends.h"
@@ -37,6 +38,8 @@ class OrchestratorService final : public grace::v1::OrchestratorService::Callbac
   std::unique_ptr<Backends> backends_;
   Assessor assessor_;
   int64_t started_at_unix_ms_;
+  rpc::ArenaMessageAllocator<grace::v1::AssessRequest, grace::v1::AssessResponse> assess_messages_;
+  rpc::ArenaMessageAllocator<grace::v1::AssessBatchRequest, grace::v1::AssessBatchResponse> batch_messages_;
 };
 
 }  // namespace grace::services::orchestrator
