@@ -80,7 +80,7 @@ StatusOr<DataChoice> OwnData(const fs::path& file, std::string description) {
       break;
     }
   }
-  d.description = std::move(description);
+  d.description = std::move(description) + (ds->synthetic ? " [SYNTHETIC]" : "");
   return d;
 }
 
