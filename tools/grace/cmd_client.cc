@@ -405,8 +405,8 @@ void AddStackFlags(CLI::App* cmd, StackArgs& a) {
                   "Training data: real (MANNERS-DB: gate on the real scenes, autoencoder on the SYNTHETIC twin's "
                   "8-action MANNERS-DB view), twin (MANNERS-DB+ twin, 9 actions), a file or a directory "
                   "(default: real when present, else twin)");
-  cmd->add_option("--gate-model", a.gate_model, "Gate artifact (default DIR/gate.model, trained when missing)");
-  cmd->add_option("--ae-model", a.ae_model, "Autoencoder artifact (default DIR/ae.model, trained when missing)");
+  cmd->add_option("--gate-model", a.gate_model, "Gate artifact (default DIR/gate.model, trained when missing or made for the other scene kind; a named one must fit the data)");
+  cmd->add_option("--ae-model", a.ae_model, "Autoencoder artifact (default DIR/ae.model, trained when missing or made for the other scene kind; a named one must fit the data)");
   cmd->add_option("--llm-backend", a.llm_backend,
                   "sim, replay or auto (replay of the real flan-t5 answers with real data, else sim)")
       ->check(CLI::IsMember({"auto", "sim", "replay"}))
