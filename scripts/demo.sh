@@ -82,10 +82,14 @@ examples=(
   "The people are busy listening to music; the robot should not disturb them."
   "The room is crowded, so it is not safe for the robot to move around."
 )
-mapfile -t uncertain < <(
-  { grep -E '"route":"UNCERTAIN_NEEDS_EXPLANATION"' "$work/assessments.jsonl" || true
-    grep -E '"route":"UNCERTAIN_CORRECTED"' "$work/assessments.jsonl" || true; } |
-    sed -E 's/.*"scene_id":"([^"]*)".*/\1/' | head -n ${#examples[@]})
+# The first uncertain scenes by id (the batch writes records in completion
+# order), those still waiting for an explanation first.
+ids_with_route() {
+  { grep -E "\"route\":\"$1\"" "$work/assessments.jsonl" || true; } |
+    sed -E 's/.*"scene_id":"([^"]*)".*/\1/' | sort -V
+}
+mapfile -t uncertain < <({ ids_with_route UNCERTAIN_NEEDS_EXPLANATION; ids_with_route UNCERTAIN_CORRECTED; } |
+  head -n ${#examples[@]})
 if [ ${#uncertain[@]} -eq 0 ]; then
   say "no uncertain scene in the batch: nothing to correct"
 else
