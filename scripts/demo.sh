@@ -49,7 +49,8 @@ if [ -f "$mannersdb/not_normallized.csv" ]; then
   real=1
 else
   say "data: real MANNERS-DB not found at $mannersdb; using the SYNTHETIC MANNERS-DB+ twin (numbers are synthetic)"
-  [ -f "$work/twin/annotations.csv" ] || "$grace" data synth --seed 1 --out "$work/twin"
+  # Without real scenes to resample, the twin's scenes come from its generator.
+  [ -f "$work/twin/annotations.csv" ] || "$grace" data synth --seed 1 --generate --out "$work/twin"
   data=$work/twin
   scenes=$work/twin/annotations.csv
   select=(--limit 1000)

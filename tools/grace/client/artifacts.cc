@@ -57,9 +57,14 @@ StatusOr<DataChoice> Twin(const fs::path& dir, const std::string& grace_binary, 
   d.description = "the synthetic MANNERS-DB+ twin (" + d.twin_dir + "; real MANNERS-DB not found at " +
                   DefaultMannersDbDir() + ")";
   if (!fs::exists(d.annotations, ec)) {
-    spdlog::info("generating the MANNERS-DB+ twin into {} (grace data synth --seed 1)", d.twin_dir);
+    std::vector<std::string> argv{grace_binary, "data", "synth", "--seed", "1", "--out", d.twin_dir};
+    // The twin resamples real MANNERS-DB scenes; without them its scenes
+    // come from the generator.
+    if (!fs::exists(fs::path(DefaultMannersDbDir()) / "not_normallized.csv", ec)) argv.push_back("--generate");
+    spdlog::info("generating the MANNERS-DB+ twin into {} (grace data synth --seed 1{})", d.twin_dir,
+                 argv.back() == "--generate" ? " --generate" : "");
     const std::string log = (fs::path(work_dir) / "data-synth.log").string();
-    auto rc = RunCommand({grace_binary, "data", "synth", "--seed", "1", "--out", d.twin_dir}, log);
+    auto rc = RunCommand(argv, log);
     if (!rc.ok()) return rc.status();
     if (*rc != 0) return Internal("grace data synth failed (exit " + std::to_string(*rc) + "); " + log + ":\n" + TailOfFile(log));
   }
