@@ -135,6 +135,26 @@ Status ReadSlotScores(const google::protobuf::RepeatedPtrField<grace::v1::Action
   return Status::Ok();
 }
 
+// The model one row at a time. Its batched matrix products round a row
+// differently depending on where it sits in the batch (the FMA kernels'
+// remainder rows), and a scene must get the same scores whether it comes
+// alone, in an AssessBatch or grouped from a stream. Serving batches are
+// small (only uncertain scenes with an explanation are corrected).
+template <typename RunRow>
+ml::GraceModel::Output RowByRow(int n, RunRow run_row) {
+  ml::GraceModel::Output out;
+  for (int i = 0; i < n; ++i) {
+    const ml::GraceModel::Output row = run_row(i);
+    if (i == 0) {
+      out.scores.resize(n, row.scores.cols());
+      out.explanations.resize(row.explanations.rows() == 1 ? n : 0, row.explanations.cols());
+    }
+    out.scores.row(i) = row.scores.row(0);
+    if (out.explanations.rows() == n) out.explanations.row(i) = row.explanations.row(0);
+  }
+  return out;
+}
+
 Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest& request,
                     grace::v1::CorrectResponse* response) {
   const int n = request.items_size();
@@ -159,7 +179,8 @@ Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest
   }
   response->set_model_id(model.model_id());
   if (n == 0) return Status::Ok();
-  const ml::GraceModel::Output out = model.Correct(scores, labels);
+  const ml::GraceModel::Output out =
+      RowByRow(n, [&](int i) { return model.Correct(scores.row(i), labels.row(i)); });
   if (out.scores.rows() != n) return Internal("autoencoder returned no output for " + std::to_string(n) + " rows");
   response->mutable_items()->Reserve(n);
   for (int i = 0; i < n; ++i) {
@@ -191,7 +212,7 @@ Status ExplainBatch(const ml::GraceModel& model, const grace::v1::ExplainRequest
   }
   response->set_model_id(model.model_id());
   if (n == 0) return Status::Ok();
-  const ml::GraceModel::Output out = model.Explain(scores);
+  const ml::GraceModel::Output out = RowByRow(n, [&](int i) { return model.Explain(scores.row(i)); });
   if (out.scores.rows() != n || out.explanations.rows() != n) {
     return Internal("autoencoder returned no output for " + std::to_string(n) + " rows");
   }

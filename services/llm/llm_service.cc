@@ -75,7 +75,8 @@ grpc::Status LlmService::LabelExplanation(grpc::ServerContext*, const grace::v1:
   api::LabelsToProto(labels->labels, std::span<const double, core::kCategoryCount>(labels->probability),
                      response->mutable_explanation()->mutable_labels());
   response->mutable_explanation()->set_text(request->text());
-  response->set_simulated(scorer_->simulated());
+  // Keyword labels (sim, replay) are not a language model's answer either.
+  response->set_simulated(scorer_->simulated() || scorer_->backend().keyword_labeller());
   return grpc::Status::OK;
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <map>
 #include <mutex>
+#include <vector>
 
 #include "common/api/convert.h"
 #include "common/rpc/channel.h"
@@ -20,8 +21,12 @@ int64_t NowUnixMs() {
 }
 
 // One AssessStream: reads requests while at most stream_window are in flight,
-// assesses each as its own group, writes answers in request order. Deleted
-// when gRPC is done with it and no assessment still refers to its entries.
+// writes answers in request order. Requests are assessed in groups: while
+// kGroupsInFlight groups of this stream are at the backends, newly read
+// requests wait and then go together (one gate and one llm call for all of
+// them), so a busy stream gets the batch form's cost per scene and an idle
+// one the unary form's latency. Deleted when gRPC is done with it and no
+// assessment still refers to its entries.
 class StreamReactor final : public grpc::ServerBidiReactor<AssessRequest, AssessResponse> {
  public:
   StreamReactor(Assessor* assessor, grpc::CallbackServerContext* context)
@@ -59,8 +64,16 @@ class StreamReactor final : public grpc::ServerBidiReactor<AssessRequest, Assess
     if (read_more) StartRead(&reading_->request);
     entry->item.request = &entry->request;
     entry->item.response = &entry->response;
-    refs_.fetch_add(1, std::memory_order_relaxed);
-    assessor_->Run({&entry->item}, assessor_->DeadlineFor(*context_), [this, seq] { OnAssessed(seq); });
+    std::vector<uint64_t> group;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      waiting_.push_back(seq);
+      if (groups_in_flight_ < kGroupsInFlight) {
+        ++groups_in_flight_;
+        group.swap(waiting_);
+      }
+    }
+    if (!group.empty()) StartGroup(std::move(group));
   }
 
   void OnWriteDone(bool ok) override {
@@ -97,14 +110,35 @@ class StreamReactor final : public grpc::ServerBidiReactor<AssessRequest, Assess
     bool assessed = false;
   };
 
-  void OnAssessed(uint64_t seq) {
-    Entry* write = nullptr;
+  static constexpr int kGroupsInFlight = 2;
+
+  void StartGroup(std::vector<uint64_t> seqs) {
+    std::vector<AssessItem*> items;
+    items.reserve(seqs.size());
     {
       std::lock_guard<std::mutex> lock(mu_);
-      entries_[seq]->assessed = true;
+      for (uint64_t seq : seqs) items.push_back(&entries_.at(seq)->item);
+    }
+    refs_.fetch_add(1, std::memory_order_relaxed);
+    assessor_->Run(std::move(items), assessor_->DeadlineFor(*context_),
+                   [this, seqs = std::move(seqs)] { OnAssessed(seqs); });
+  }
+
+  void OnAssessed(const std::vector<uint64_t>& seqs) {
+    Entry* write = nullptr;
+    std::vector<uint64_t> next;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      for (uint64_t seq : seqs) entries_.at(seq)->assessed = true;
       write = NextWriteLocked();
+      if (waiting_.empty()) {
+        --groups_in_flight_;
+      } else {
+        next.swap(waiting_);
+      }
     }
     if (write != nullptr) StartWrite(&write->response);
+    if (!next.empty()) StartGroup(std::move(next));
     Unref();
   }
 
@@ -143,11 +177,13 @@ class StreamReactor final : public grpc::ServerBidiReactor<AssessRequest, Assess
   uint64_t next_write_ = 0;
   int inflight_ = 0;
   bool paused_ = false;
+  std::vector<uint64_t> waiting_;  // read, not yet sent to the backends
+  int groups_in_flight_ = 0;
   bool reads_done_ = false;
   bool writing_ = false;
   bool broken_ = false;
   bool finished_ = false;
-  // One for gRPC (released in OnDone), one per assessment in flight.
+  // One for gRPC (released in OnDone), one per group in flight.
   std::atomic<int> refs_{1};
 };
 
