@@ -54,13 +54,14 @@ StatusOr<DataChoice> Twin(const fs::path& dir, const std::string& grace_binary, 
   d.annotations = (dir / "annotations.csv").string();
   d.kind = core::DatasetKind::kMannersDbPlus;
   d.has_explanations = true;
-  d.description = "the synthetic MANNERS-DB+ twin (" + d.twin_dir + "; real MANNERS-DB not found at " +
-                  DefaultMannersDbDir() + ")";
+  const bool real_present = fs::exists(fs::path(DefaultMannersDbDir()) / "not_normallized.csv", ec);
+  d.description = "the synthetic MANNERS-DB+ twin (" + d.twin_dir +
+                  (real_present ? ")" : "; real MANNERS-DB not found at " + DefaultMannersDbDir() + ")");
   if (!fs::exists(d.annotations, ec)) {
     std::vector<std::string> argv{grace_binary, "data", "synth", "--seed", "1", "--out", d.twin_dir};
     // The twin resamples real MANNERS-DB scenes; without them its scenes
     // come from the generator.
-    if (!fs::exists(fs::path(DefaultMannersDbDir()) / "not_normallized.csv", ec)) argv.push_back("--generate");
+    if (!real_present) argv.push_back("--generate");
     spdlog::info("generating the MANNERS-DB+ twin into {} (grace data synth --seed 1{})", d.twin_dir,
                  argv.back() == "--generate" ? " --generate" : "");
     const std::string log = (fs::path(work_dir) / "data-synth.log").string();
