@@ -103,7 +103,9 @@ StatusOr<std::shared_ptr<const TopK>> LlmScorer::Ask(const Prompt& prompt, std::
 }
 
 Status LlmScorer::Answer(Item& item, bool top_k) {
-  if (!item.has_prompt) {
+  // Replay (the one backend that is not cached) answers by scene id and
+  // action: it needs no prompt text.
+  if (!item.has_prompt && backend_->cacheable()) {
     item.prompt = template_->Build(*item.scene, item.action);
     item.cache_text = item.prompt.CacheText();
     item.has_prompt = true;

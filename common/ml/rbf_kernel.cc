@@ -92,10 +92,7 @@ RbfExpansion::RbfExpansion(const Eigen::MatrixXd& support, const Eigen::VectorXd
       padded_((static_cast<int>(support.rows()) + 15) / 16 * 16),
       features_(static_cast<int>(support.cols())),
       gamma_(static_cast<float>(gamma)),
-      rho_(rho),
-      support_(support),
-      coef_double_(coef),
-      gamma_double_(gamma) {
+      rho_(rho) {
   support_by_feature_.assign(static_cast<size_t>(features_) * padded_, 0.0f);
   coef_.assign(static_cast<size_t>(padded_), 0.0f);
   for (int i = 0; i < vectors_; ++i) {
@@ -124,11 +121,12 @@ Eigen::VectorXd RbfExpansion::Decision(const Eigen::MatrixXd& x) const {
   return out;
 }
 
-Eigen::VectorXd RbfExpansion::DecisionReference(const Eigen::MatrixXd& x) const {
+Eigen::VectorXd RbfDecisionReference(const Eigen::MatrixXd& support, const Eigen::VectorXd& coef, double gamma,
+                                     double rho, const Eigen::MatrixXd& x) {
   Eigen::VectorXd out(x.rows());
   for (Eigen::Index r = 0; r < x.rows(); ++r) {
-    const Eigen::VectorXd d2 = (support_.rowwise() - x.row(r)).rowwise().squaredNorm();
-    out[r] = (-gamma_double_ * d2.array()).exp().matrix().dot(coef_double_) - rho_;
+    const Eigen::VectorXd d2 = (support.rowwise() - x.row(r)).rowwise().squaredNorm();
+    out[r] = (-gamma * d2.array()).exp().matrix().dot(coef) - rho;
   }
   return out;
 }

@@ -28,9 +28,6 @@ class RbfExpansion {
   // One decision value per row of x (x.cols() == d).
   Eigen::VectorXd Decision(const Eigen::MatrixXd& x) const;
 
-  // The same in double precision with Eigen: the reference for tests.
-  Eigen::VectorXd DecisionReference(const Eigen::MatrixXd& x) const;
-
   // "avx2" or "baseline": the variant Decision uses on this CPU.
   static const char* Variant();
 
@@ -42,10 +39,11 @@ class RbfExpansion {
   std::vector<float> coef_;                // padded
   float gamma_ = 0;
   double rho_ = 0;
-  // Kept for DecisionReference.
-  Eigen::MatrixXd support_;
-  Eigen::VectorXd coef_double_;
-  double gamma_double_ = 0;
 };
+
+// The same decision values in double precision, one row at a time: the
+// reference RbfExpansion is tested against.
+Eigen::VectorXd RbfDecisionReference(const Eigen::MatrixXd& support, const Eigen::VectorXd& coef, double gamma,
+                                     double rho, const Eigen::MatrixXd& x);
 
 }  // namespace grace::ml

@@ -142,8 +142,8 @@ Status Server::Start() {
   // default keeps at most 2 idle polling threads and ends the rest, so under
   // steady load it starts and ends a thread for nearly every call (measured:
   // 234 threads in 8 s of AssessBatch, with their malloc arenas). Idle
-  // threads cost only their stacks.
-  builder.SetSyncServerOption(grpc::ServerBuilder::SyncServerOption::MAX_POLLERS, kSyncMaxIdleThreads);
+  // threads cost only their stacks, so keep up to 32.
+  builder.SetSyncServerOption(grpc::ServerBuilder::SyncServerOption::MAX_POLLERS, 32);
   for (grpc::Service* s : services_) builder.RegisterService(s);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
   interceptors.push_back(std::make_unique<RpcMetricsFactory>(metrics_.get()));

@@ -19,9 +19,6 @@
 
 namespace grace::rpc {
 
-// Idle polling threads a sync service keeps (see Server::Start).
-inline constexpr int kSyncMaxIdleThreads = 32;
-
 struct ServerOptions {
   std::string listen;          // host:port for gRPC; port 0 picks a free one
   std::string metrics_listen;  // host:port for /metrics; port 0 picks a free one

@@ -64,10 +64,10 @@ class StreamReactor final : public grpc::ServerBidiReactor<AssessRequest, Assess
     if (read_more) StartRead(&reading_->request);
     entry->item.request = &entry->request;
     entry->item.response = &entry->response;
-    std::vector<uint64_t> group;
+    std::vector<Entry*> group;
     {
       std::lock_guard<std::mutex> lock(mu_);
-      waiting_.push_back(seq);
+      waiting_.push_back(entry);
       if (groups_in_flight_ < kGroupsInFlight) {
         ++groups_in_flight_;
         group.swap(waiting_);
@@ -112,24 +112,22 @@ class StreamReactor final : public grpc::ServerBidiReactor<AssessRequest, Assess
 
   static constexpr int kGroupsInFlight = 2;
 
-  void StartGroup(std::vector<uint64_t> seqs) {
+  // Entries stay in entries_ (so their pointers stay valid) until written.
+  void StartGroup(std::vector<Entry*> group) {
     std::vector<AssessItem*> items;
-    items.reserve(seqs.size());
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      for (uint64_t seq : seqs) items.push_back(&entries_.at(seq)->item);
-    }
+    items.reserve(group.size());
+    for (Entry* e : group) items.push_back(&e->item);
     refs_.fetch_add(1, std::memory_order_relaxed);
     assessor_->Run(std::move(items), assessor_->DeadlineFor(*context_),
-                   [this, seqs = std::move(seqs)] { OnAssessed(seqs); });
+                   [this, group = std::move(group)] { OnAssessed(group); });
   }
 
-  void OnAssessed(const std::vector<uint64_t>& seqs) {
+  void OnAssessed(const std::vector<Entry*>& group) {
     Entry* write = nullptr;
-    std::vector<uint64_t> next;
+    std::vector<Entry*> next;
     {
       std::lock_guard<std::mutex> lock(mu_);
-      for (uint64_t seq : seqs) entries_.at(seq)->assessed = true;
+      for (Entry* e : group) e->assessed = true;
       write = NextWriteLocked();
       if (waiting_.empty()) {
         --groups_in_flight_;
@@ -177,7 +175,7 @@ class StreamReactor final : public grpc::ServerBidiReactor<AssessRequest, Assess
   uint64_t next_write_ = 0;
   int inflight_ = 0;
   bool paused_ = false;
-  std::vector<uint64_t> waiting_;  // read, not yet sent to the backends
+  std::vector<Entry*> waiting_;  // read, not yet sent to the backends
   int groups_in_flight_ = 0;
   bool reads_done_ = false;
   bool writing_ = false;

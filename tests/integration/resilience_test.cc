@@ -70,6 +70,23 @@ bool WaitForLines(const std::string& path, int n, std::chrono::seconds timeout) 
   return false;
 }
 
+// An orchestrator in front of the stack's gate and autoencoder and a slow
+// llm stand-in (the stack's own orchestrator keeps the real llm).
+StatusOr<std::unique_ptr<client::ServiceProcess>> StartSlowOrchestrator(client::Stack& stack,
+                                                                       const FakeLlm& slow_llm,
+                                                                       const std::string& dir,
+                                                                       std::vector<std::string> extra_args = {}) {
+  client::ProcessSpec spec;
+  spec.name = "orchestrator-slow";
+  spec.binary = client::ServiceBinary(BinDir(), "orchestrator");
+  spec.args = {"--listen", "127.0.0.1:0", "--metrics-listen", "127.0.0.1:0", "--gate", stack.gates()[0]->address(),
+               "--llm", slow_llm.address(), "--ae", stack.aes()[0]->address()};
+  spec.args.insert(spec.args.end(), extra_args.begin(), extra_args.end());
+  spec.port_file = dir + "/orchestrator-slow.port.json";
+  spec.log_file = dir + "/orchestrator-slow.log";
+  return client::ServiceProcess::Start(spec);
+}
+
 TEST(ScaleOut, BothReplicasServeAndKillingOneLosesNoScene) {
   GRACE_REQUIRE_STACK(f);
   const std::string dir = TestDir("scaleout");
@@ -129,14 +146,7 @@ TEST(Shutdown, SigtermFinishesInFlightCalls) {
   FakeLlm slow_llm(std::chrono::milliseconds(800));
   auto stack = StartStack(f, dir);
   ASSERT_TRUE(stack.ok()) << stack.status().ToString();
-  client::ProcessSpec spec;
-  spec.name = "orchestrator-slow";
-  spec.binary = client::ServiceBinary(BinDir(), "orchestrator");
-  spec.args = {"--listen", "127.0.0.1:0", "--metrics-listen", "127.0.0.1:0", "--gate", (*stack)->gates()[0]->address(),
-               "--llm", slow_llm.address(), "--ae", (*stack)->aes()[0]->address(), "--shutdown-grace-ms", "10000"};
-  spec.port_file = dir + "/orchestrator-slow.port.json";
-  spec.log_file = dir + "/orchestrator-slow.log";
-  auto orch = client::ServiceProcess::Start(spec);
+  auto orch = StartSlowOrchestrator(**stack, slow_llm, dir, {"--shutdown-grace-ms", "10000"});
   ASSERT_TRUE(orch.ok()) << orch.status().ToString();
   auto stub = OrchestratorStub((*orch)->address());
   const auto scenes = FixtureScenes(f, 50);
@@ -232,14 +242,7 @@ TEST(Deadline, SlowBackendFailsWithinTheClientDeadline) {
   FakeLlm slow_llm(std::chrono::milliseconds(5000));
   auto stack = StartStack(f, dir);
   ASSERT_TRUE(stack.ok()) << stack.status().ToString();
-  client::ProcessSpec spec;
-  spec.name = "orchestrator-slow";
-  spec.binary = client::ServiceBinary(BinDir(), "orchestrator");
-  spec.args = {"--listen", "127.0.0.1:0", "--metrics-listen", "127.0.0.1:0", "--gate", (*stack)->gates()[0]->address(),
-               "--llm", slow_llm.address(), "--ae", (*stack)->aes()[0]->address()};
-  spec.port_file = dir + "/orchestrator-slow.port.json";
-  spec.log_file = dir + "/orchestrator-slow.log";
-  auto orch = client::ServiceProcess::Start(spec);
+  auto orch = StartSlowOrchestrator(**stack, slow_llm, dir);
   ASSERT_TRUE(orch.ok()) << orch.status().ToString();
   auto stub = OrchestratorStub((*orch)->address());
   const auto scene = FixtureScenes(f, 1).at(0);

@@ -26,7 +26,7 @@ TEST(RbfExpansionTest, MatchesTheDoublePrecisionFormula) {
     const RbfExpansion f(support, coef, gamma, 0.25);
     const Eigen::MatrixXd x = Gaussian(57, 32, rng);
     const Eigen::VectorXd fast = f.Decision(x);
-    const Eigen::VectorXd ref = f.DecisionReference(x);
+    const Eigen::VectorXd ref = RbfDecisionReference(support, coef, gamma, 0.25, x);
     // The scale of the sum's terms bounds what float rounding can move.
     const double scale = coef.cwiseAbs().sum();
     for (int r = 0; r < x.rows(); ++r) {
