@@ -1,6 +1,6 @@
 # GRACE on one host: the four services, Redis as the llm replicas' shared L2
 # cache, Prometheus (alerts.yml loaded) and Grafana with the GRACE dashboard.
-#   grace data synth ... && grace train gate/ae ...   (artifacts into deploy/models/)
+#   grace data synth ... && grace train gate/autoencoder ...   (artifacts into deploy/models/)
 #   docker compose -f deploy/compose.yaml up -d --build
 #   grace batch --orchestrator 127.0.0.1:7100 ...      (robots' API on host port 7100)
 # Scale a stateless service: docker compose -f deploy/compose.yaml up -d --scale llm=3
@@ -41,7 +41,7 @@ services:
       dockerfile: docker/autoencoder.Dockerfile
     image: grace-autoencoder:0.1.0
     environment:
-      GRACE_MODEL: /models/ae.model
+      GRACE_MODEL: /models/autoencoder.model
       GRACE_LOG_LEVEL: info
     volumes:
       - ${GRACE_MODELS_DIR:-./models}:/models:ro
@@ -83,7 +83,7 @@ services:
     environment:
       GRACE_GATE: dns:///gate:7101
       GRACE_LLM: dns:///llm:7102
-      GRACE_AE: dns:///autoencoder:7103
+      GRACE_AUTOENCODER: dns:///autoencoder:7103
       GRACE_LOG_LEVEL: info
     depends_on:
       gate:

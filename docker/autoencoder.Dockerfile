@@ -1,5 +1,5 @@
 # syntax=docker/dockerfile:1
-# GRACE autoencoder service (grace-ae): Correct and Explain. Mount the artifact from `grace train ae` at /models.
+# GRACE autoencoder service (grace-autoencoder): Correct and Explain. Mount the artifact from `grace train autoencoder` at /models.
 # Build from the repository root:
 #   docker build -f docker/autoencoder.Dockerfile -t grace-autoencoder .
 # The build stage is the same in all four Dockerfiles, so on one host Docker's
@@ -23,8 +23,8 @@ COPY common common
 COPY services services
 COPY tools tools
 RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DGRACE_TESTS=OFF -DGRACE_BENCHMARKS=OFF \
- && cmake --build build --target grace-ae grace \
- && strip build/services/autoencoder/grace-ae build/tools/grace
+ && cmake --build build --target grace-autoencoder grace \
+ && strip build/services/autoencoder/grace-autoencoder build/tools/grace
 
 FROM debian:bookworm-slim
 # Only the shared libraries the two binaries load (tests/deploy checks this
@@ -36,17 +36,17 @@ RUN apt-get update \
       libsqlite3-0 libhiredis0.14 libcpp-httplib0.11 \
  && rm -rf /var/lib/apt/lists/* \
  && useradd --system --uid 10001 --user-group --home-dir /var/lib/grace --create-home --shell /usr/sbin/nologin grace
-COPY --from=build /src/build/services/autoencoder/grace-ae /usr/local/bin/grace-ae
+COPY --from=build /src/build/services/autoencoder/grace-autoencoder /usr/local/bin/grace-autoencoder
 # `grace health` is the HEALTHCHECK client (Debian has no grpc_health_probe).
 COPY --from=build /src/build/tools/grace /usr/local/bin/grace
 USER 10001:10001
 WORKDIR /var/lib/grace
 ENV GRACE_LISTEN=0.0.0.0:7103 \
     GRACE_METRICS_LISTEN=0.0.0.0:9103 \
-    GRACE_MODEL=/models/ae.model
+    GRACE_MODEL=/models/autoencoder.model
 # gRPC, Prometheus /metrics
 EXPOSE 7103 9103
 # Follows GRACE_LISTEN; SERVING only once the model is loaded.
 HEALTHCHECK --interval=10s --timeout=3s --start-period=30s --retries=3 CMD ["grace", "health", "--quiet"]
 STOPSIGNAL SIGTERM
-ENTRYPOINT ["/usr/local/bin/grace-ae"]
+ENTRYPOINT ["/usr/local/bin/grace-autoencoder"]

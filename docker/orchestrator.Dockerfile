@@ -1,5 +1,5 @@
 # syntax=docker/dockerfile:1
-# GRACE orchestrator service (grace-orchestrator): Assess, the robots' API; GRACE_GATE, GRACE_LLM, GRACE_AE name the backends.
+# GRACE orchestrator service (grace-orchestrator): Assess, the robots' API; GRACE_GATE, GRACE_LLM, GRACE_AUTOENCODER name the backends.
 # Build from the repository root:
 #   docker build -f docker/orchestrator.Dockerfile -t grace-orchestrator .
 # The build stage is the same in all four Dockerfiles, so on one host Docker's

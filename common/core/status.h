@@ -89,3 +89,14 @@ class [[nodiscard]] StatusOr {
     ::grace::Status grace_status_ = (expr);      \
     if (!grace_status_.ok()) return grace_status_; \
   } while (0)
+
+// `GRACE_ASSIGN_OR_RETURN(auto x, Parse(...));` declares x from a StatusOr's
+// value, or returns its Status from the enclosing function.
+#define GRACE_STATUS_CONCAT_INNER_(a, b) a##b
+#define GRACE_STATUS_CONCAT_(a, b) GRACE_STATUS_CONCAT_INNER_(a, b)
+#define GRACE_ASSIGN_OR_RETURN(lhs, expr) \
+  GRACE_ASSIGN_OR_RETURN_IMPL_(GRACE_STATUS_CONCAT_(grace_status_or_, __LINE__), lhs, expr)
+#define GRACE_ASSIGN_OR_RETURN_IMPL_(tmp, lhs, expr) \
+  auto tmp = (expr);                                 \
+  if (!tmp.ok()) return std::move(tmp).status();     \
+  lhs = std::move(tmp).value()

@@ -18,7 +18,7 @@ metadata:
 data:
   GRACE_LOG_LEVEL: info
   GRACE_SHUTDOWN_GRACE_MS: "10000"
-  GRACE_MODEL: /models/ae.model
+  GRACE_MODEL: /models/autoencoder.model
 ---
 # The LLM backend. sim is the twin's simulated LLM (demos, load tests). For a
 # real model set GRACE_BACKEND to openai-chat (OpenAI, vLLM, llama.cpp
@@ -46,4 +46,4 @@ data:
   GRACE_SHUTDOWN_GRACE_MS: "10000"
   GRACE_GATE: dns:///grace-gate.grace.svc.cluster.local:7101
   GRACE_LLM: dns:///grace-llm.grace.svc.cluster.local:7102
-  GRACE_AE: dns:///grace-autoencoder.grace.svc.cluster.local:7103
+  GRACE_AUTOENCODER: dns:///grace-autoencoder.grace.svc.cluster.local:7103

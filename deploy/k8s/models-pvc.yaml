@@ -1,5 +1,5 @@
-# Model artifacts (gate.model from `grace train gate`, ae.model from
-# `grace train ae`), mounted read-only at /models by the gate and autoencoder
+# Model artifacts (gate.model from `grace train gate`, autoencoder.model from
+# `grace train autoencoder`), mounted read-only at /models by the gate and autoencoder
 # pods. ReadOnlyMany lets every replica on every node mount it; copy the
 # artifacts in once (README, Deploy), then `kubectl rollout restart` or send
 # SIGHUP to reload without dropping calls.

@@ -138,7 +138,7 @@ groups:
           description: >
             More than 5% of the orchestrator's calls to its {{ $labels.backend }} backend
             failed for 5 minutes (NOT_SERVING replicas, timeouts, no endpoints). Check
-            that backend's pods and the orchestrator's GRACE_GATE / GRACE_LLM / GRACE_AE.
+            that backend's pods and the orchestrator's GRACE_GATE / GRACE_LLM / GRACE_AUTOENCODER.
       - alert: GraceModelReloadFailed
         expr: increase(grace_model_reload_total{result="error"}[15m]) > 0
         labels:

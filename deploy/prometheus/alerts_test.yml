@@ -194,7 +194,7 @@ tests:
               description: >
                 More than 5% of the orchestrator's calls to its llm backend
                 failed for 5 minutes (NOT_SERVING replicas, timeouts, no endpoints). Check
-                that backend's pods and the orchestrator's GRACE_GATE / GRACE_LLM / GRACE_AE.
+                that backend's pods and the orchestrator's GRACE_GATE / GRACE_LLM / GRACE_AUTOENCODER.
 
   # A gate replica fails one SIGHUP reload at minute 10; the first load was ok.
   - interval: 1m

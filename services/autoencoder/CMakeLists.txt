@@ -1,10 +1,10 @@
-# grace-ae: the autoencoder service. grace_ae_service holds the gRPC adapter
+# grace-autoencoder: the autoencoder service. grace_autoencoder_service holds the gRPC adapter
 # and the validation, so tests run it in-process.
 if(NOT TARGET grace_nn)
-  message(STATUS "services/autoencoder: grace_nn missing, skipping grace-ae")
+  message(STATUS "services/autoencoder: grace_nn missing, skipping grace-autoencoder")
   return()
 endif()
-add_library(grace_ae_service STATIC ae_service.cc)
-target_link_libraries(grace_ae_service PUBLIC grace_nn grace_api_convert grace_rpc grace_proto)
-add_executable(grace-ae main.cc)
-target_link_libraries(grace-ae PRIVATE grace_ae_service)
+add_library(grace_autoencoder_service STATIC autoencoder_service.cc)
+target_link_libraries(grace_autoencoder_service PUBLIC grace_nn grace_api_convert grace_rpc grace_proto)
+add_executable(grace-autoencoder main.cc)
+target_link_libraries(grace-autoencoder PRIVATE grace_autoencoder_service)

@@ -300,8 +300,8 @@ class Job : public std::enable_shared_from_this<Job> {
       }
       api::LabelsToProto(item->labels, std::nullopt, in->mutable_explanation()->mutable_labels());
     }
-    Invoke(b_, Backend::kAe, deadline_, call,
-           [this](auto* c, auto* q, auto* r, auto cb) { b_->ae().async()->Correct(c, q, r, std::move(cb)); },
+    Invoke(b_, Backend::kAutoencoder, deadline_, call,
+           [this](auto* c, auto* q, auto* r, auto cb) { b_->autoencoder().async()->Correct(c, q, r, std::move(cb)); },
            [self, group = std::move(group), may_split](auto& done) {
              self->ApplyCorrection(done.status, done.response, group, may_split);
            });
@@ -318,7 +318,7 @@ class Job : public std::enable_shared_from_this<Job> {
       for (AssessItem* item : group) Correct({item}, false);
       return JoinCorrect();
     }
-    Status failure = status.ok() ? Status::Ok() : b_->Describe(Backend::kAe, status);
+    Status failure = status.ok() ? Status::Ok() : b_->Describe(Backend::kAutoencoder, status);
     if (failure.ok() && response.items_size() != static_cast<int>(group.size())) {
       failure = Internal("autoencoder answered " + std::to_string(response.items_size()) + " items for " +
                          std::to_string(group.size()));

@@ -7,8 +7,8 @@ namespace grace::services::orchestrator {
 namespace {
 
 constexpr std::array<std::string_view, kBackendCount> kNames = {"gate", "llm", "autoencoder"};
-constexpr std::array<std::string_view, kBackendCount> kFlags = {"--gate", "--llm", "--ae"};
-constexpr std::array<std::string_view, kBackendCount> kEnv = {"GRACE_GATE", "GRACE_LLM", "GRACE_AE"};
+constexpr std::array<std::string_view, kBackendCount> kFlags = {"--gate", "--llm", "--autoencoder"};
+constexpr std::array<std::string_view, kBackendCount> kEnv = {"GRACE_GATE", "GRACE_LLM", "GRACE_AUTOENCODER"};
 constexpr std::array<std::string_view, kBackendCount> kServices = {
     "grace.v1.GateService", "grace.v1.LlmService", "grace.v1.AutoencoderService"};
 
@@ -19,7 +19,7 @@ std::string_view BackendName(Backend backend) { return kNames[static_cast<int>(b
 StatusOr<std::unique_ptr<Backends>> Backends::Create(const BackendTargets& targets,
                                                      prometheus::Registry* registry) {
   std::unique_ptr<Backends> b(new Backends());
-  b->targets_ = {targets.gate, targets.llm, targets.ae};
+  b->targets_ = {targets.gate, targets.llm, targets.autoencoder};
   std::array<std::shared_ptr<grpc::Channel>, kBackendCount> channels;
   for (int i = 0; i < kBackendCount; ++i) {
     auto channel = rpc::MakeChannel(b->targets_[i], kServices[i]);
@@ -28,10 +28,10 @@ StatusOr<std::unique_ptr<Backends>> Backends::Create(const BackendTargets& targe
   }
   b->gate_channel_ = channels[0];
   b->llm_channel_ = channels[1];
-  b->ae_channel_ = channels[2];
+  b->autoencoder_channel_ = channels[2];
   b->gate_ = grace::v1::GateService::NewStub(b->gate_channel_);
   b->llm_ = grace::v1::LlmService::NewStub(b->llm_channel_);
-  b->ae_ = grace::v1::AutoencoderService::NewStub(b->ae_channel_);
+  b->autoencoder_ = grace::v1::AutoencoderService::NewStub(b->autoencoder_channel_);
   if (registry != nullptr) {
     b->requests_ = &prometheus::BuildCounter()
                         .Name("grace_orchestrator_backend_requests_total")

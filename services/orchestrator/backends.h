@@ -28,10 +28,10 @@ namespace grace::services::orchestrator {
 struct BackendTargets {
   std::string gate = "127.0.0.1:7101";
   std::string llm = "127.0.0.1:7102";
-  std::string ae = "127.0.0.1:7103";
+  std::string autoencoder = "127.0.0.1:7103";
 };
 
-enum class Backend { kGate = 0, kLlm = 1, kAe = 2 };
+enum class Backend { kGate = 0, kLlm = 1, kAutoencoder = 2 };
 inline constexpr int kBackendCount = 3;
 // "gate", "llm", "autoencoder" (the metrics label).
 std::string_view BackendName(Backend backend);
@@ -44,7 +44,7 @@ class Backends {
 
   grace::v1::GateService::Stub& gate() { return *gate_; }
   grace::v1::LlmService::Stub& llm() { return *llm_; }
-  grace::v1::AutoencoderService::Stub& ae() { return *ae_; }
+  grace::v1::AutoencoderService::Stub& autoencoder() { return *autoencoder_; }
   const std::string& target(Backend backend) const { return targets_[static_cast<int>(backend)]; }
 
   // grace_orchestrator_backend_requests_total{backend,code} and
@@ -79,10 +79,10 @@ class Backends {
   int in_flight_ = 0;
 
   std::array<std::string, kBackendCount> targets_;
-  std::shared_ptr<grpc::Channel> gate_channel_, llm_channel_, ae_channel_;
+  std::shared_ptr<grpc::Channel> gate_channel_, llm_channel_, autoencoder_channel_;
   std::unique_ptr<grace::v1::GateService::Stub> gate_;
   std::unique_ptr<grace::v1::LlmService::Stub> llm_;
-  std::unique_ptr<grace::v1::AutoencoderService::Stub> ae_;
+  std::unique_ptr<grace::v1::AutoencoderService::Stub> autoencoder_;
 
   static constexpr int kCodes = 17;
   prometheus::Family<prometheus::Counter>* requests_ = nullptr;

@@ -21,7 +21,7 @@ int main(int argc, char** argv) {
       ->envname("GRACE_GATE")
       ->capture_default_str();
   app.add_option("--llm", targets.llm, "grace-llm address(es)")->envname("GRACE_LLM")->capture_default_str();
-  app.add_option("--ae", targets.ae, "grace-ae address(es)")->envname("GRACE_AE")->capture_default_str();
+  app.add_option("--autoencoder", targets.autoencoder, "grace-autoencoder address(es)")->envname("GRACE_AUTOENCODER")->capture_default_str();
   int backend_timeout_ms = static_cast<int>(assess.backend_timeout.count());
   app.add_option("--backend-timeout-ms", backend_timeout_ms,
                  "Deadline of backend calls when the client sets none (a client deadline always wins)")
@@ -60,7 +60,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   spdlog::info("backends: --gate {} --llm {} --ae {} (backend timeout {} ms)", targets.gate, targets.llm,
-               targets.ae, backend_timeout_ms);
+               targets.autoencoder, backend_timeout_ms);
   server.OnReload([] { spdlog::info("SIGHUP: the orchestrator has no model to reload"); });
   // No model of its own: ready once listening. Backend health is each
   // backend's own (a call to a missing one fails with UNAVAILABLE naming it).

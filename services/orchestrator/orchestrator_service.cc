@@ -291,11 +291,11 @@ grpc::ServerUnaryReactor* OrchestratorService::Explain(grpc::CallbackServerConte
   call->context.set_deadline(assessor_.DeadlineFor(*context));
   Backends* backends = backends_.get();
   const auto begin = std::chrono::steady_clock::now();
-  backends->ae().async()->Explain(
+  backends->autoencoder().async()->Explain(
       &call->context, &call->request, &call->response,
       [reactor, response, call, backends, begin, scene_id = scene->id](grpc::Status status) {
-        backends->Observe(Backend::kAe, status.error_code(), std::chrono::steady_clock::now() - begin);
-        if (!status.ok()) return reactor->Finish(rpc::ToGrpc(backends->Describe(Backend::kAe, status)));
+        backends->Observe(Backend::kAutoencoder, status.error_code(), std::chrono::steady_clock::now() - begin);
+        if (!status.ok()) return reactor->Finish(rpc::ToGrpc(backends->Describe(Backend::kAutoencoder, status)));
         if (call->response.items_size() != 1) {
           return reactor->Finish(grpc::Status(grpc::StatusCode::INTERNAL, "autoencoder answered no item"));
         }
@@ -359,8 +359,8 @@ grpc::ServerUnaryReactor* OrchestratorService::GetModelInfo(grpc::CallbackServer
       case Backend::kLlm:
         backends->llm().async()->GetModelInfo(&call.context, &call.request, &call.response, done);
         break;
-      case Backend::kAe:
-        backends->ae().async()->GetModelInfo(&call.context, &call.request, &call.response, done);
+      case Backend::kAutoencoder:
+        backends->autoencoder().async()->GetModelInfo(&call.context, &call.request, &call.response, done);
         break;
     }
   }

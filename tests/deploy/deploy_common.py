@@ -40,7 +40,7 @@ SERVICES = [
     Service("orchestrator", "grace-orchestrator", "services/orchestrator/grace-orchestrator", 7100, 9100, None),
     Service("gate", "grace-gate", "services/gate/grace-gate", 7101, 9101, "GRACE_GATE"),
     Service("llm", "grace-llm", "services/llm/grace-llm", 7102, 9102, "GRACE_LLM"),
-    Service("autoencoder", "grace-ae", "services/autoencoder/grace-ae", 7103, 9103, "GRACE_AE"),
+    Service("autoencoder", "grace-autoencoder", "services/autoencoder/grace-autoencoder", 7103, 9103, "GRACE_AUTOENCODER"),
 ]
 BY_NAME = {s.name: s for s in SERVICES}
 GRACE_CLI = "tools/grace"

@@ -175,7 +175,7 @@ class FlagsTest(unittest.TestCase):
         if not BUILT["orchestrator"]:
             self.skipTest("grace-orchestrator not built")
         h = self.help["orchestrator"]
-        for flag, env in (("--gate", "GRACE_GATE"), ("--llm", "GRACE_LLM"), ("--ae", "GRACE_AE")):
+        for flag, env in (("--gate", "GRACE_GATE"), ("--llm", "GRACE_LLM"), ("--autoencoder", "GRACE_AUTOENCODER")):
             self.assertEqual(h.flags.get(flag, {}).get("env"), env, f"grace-orchestrator {flag}")
 
     def test_grace_health_follows_grace_listen(self):

@@ -172,10 +172,10 @@ def main():
              "--out", os.path.join(stack_dir, "gate.model")], work, "train-gate")
         # grace up trains what is missing with its defaults; fewer epochs when
         # the trainer has the flag keep the test fast.
-        ae_help = dc.run_help(cli, "train", "ae")
+        ae_help = dc.run_help(cli, "train", "autoencoder")
         if "--max-epochs" in ae_help.flags:
-            run([cli, "train", "ae", "--data", scenes, "--llm", "flan-t5-xxl", "--max-epochs", "20",
-                 "--out", os.path.join(stack_dir, "ae.model")], work, "train-ae")
+            run([cli, "train", "autoencoder", "--data", scenes, "--llm", "flan-t5-xxl", "--max-epochs", "20",
+                 "--out", os.path.join(stack_dir, "autoencoder.model")], work, "train-ae")
         print(f"artifacts ready after {time.time() - started:.1f} s", flush=True)
 
         procs = start_services(work, stack_dir)
@@ -339,7 +339,7 @@ def start_services(work, stack_dir):
               "--shutdown-grace-ms", "2000"]
     extra = {
         "gate": ["--model", os.path.join(stack_dir, "gate.model")],
-        "autoencoder": ["--model", os.path.join(stack_dir, "ae.model")],
+        "autoencoder": ["--model", os.path.join(stack_dir, "autoencoder.model")],
         "llm": ["--backend", "sim", "--sim-preset", "flan-t5-xxl",
                 "--cache-l2", "sqlite:" + os.path.join(work, "llm-cache.sqlite")],
     }
@@ -352,7 +352,7 @@ def start_services(work, stack_dir):
         procs[s.name] = read_port_file(port_file, handles[s.name])
     orch = dc.BY_NAME["orchestrator"]
     port_file = os.path.join(stack_dir, "orchestrator.port.json")
-    backends = [f"--{flag}" for flag in ("gate", "llm", "ae")]
+    backends = [f"--{flag}" for flag in ("gate", "llm", "autoencoder")]
     addrs = [f"127.0.0.1:{procs[n]['grpc']}" for n in ("gate", "llm", "autoencoder")]
     argv = [orch.built(), *common, "--port-file", port_file]
     for flag, addr in zip(backends, addrs):

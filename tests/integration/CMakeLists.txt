@@ -31,7 +31,7 @@ add_custom_target(grace_python_protos ALL DEPENDS ${py_files})
 add_dependencies(integration_routes_test grace_python_protos)
 
 # The tests start these; build them with the tests when they exist.
-foreach(t grace grace-gate grace-ae grace-llm grace-orchestrator)
+foreach(t grace grace-gate grace-autoencoder grace-llm grace-orchestrator)
   if(TARGET ${t})
     add_dependencies(integration_routes_test ${t})
     add_dependencies(integration_resilience_test ${t})

@@ -43,7 +43,7 @@ std::string T5Results() { return RealDir() + "/manners_db_t5_results.csv"; }
   } while (0)
 
 // The gate and 8-slot autoencoder, trained through the code `grace up` runs
-// (client::EnsureGateArtifact / EnsureAeArtifact) on the shared fixture's
+// (client::EnsureGateArtifact / EnsureAutoencoderArtifact) on the shared fixture's
 // small twin, so it takes seconds; kept in <build>/tests/integration/
 // fixture-mannersdb for the other test processes while the shared fixture
 // (its stamp) is unchanged.
@@ -51,11 +51,11 @@ struct RealFixture {
   Fixture twin;            // the shared fixture (9-slot autoencoder, small twin)
   std::string dir;
   std::string gate_model;  // trained on real MANNERS-DB
-  std::string ae_model;    // 8 slots, trained on the twin's MANNERS-DB view
+  std::string autoencoder_model;    // 8 slots, trained on the twin's MANNERS-DB view
 };
 
 Status TrainReal(const RealFixture& r) {
-  // EnsureAeArtifact takes the twin from DIR/twin: the fixture's small one.
+  // EnsureAutoencoderArtifact takes the twin from DIR/twin: the fixture's small one.
   std::error_code ec;
   fs::remove_all(r.dir + "/twin", ec);
   fs::create_directories(r.dir + "/twin", ec);
@@ -70,7 +70,7 @@ Status TrainReal(const RealFixture& r) {
   plan.gate_extra = {"--no-cv", "--candidates", "2"};
   plan.ae_extra = {"--max-epochs", "5"};
   GRACE_RETURN_IF_ERROR(client::EnsureGateArtifact(plan, r.gate_model));
-  return client::EnsureAeArtifact(plan, r.ae_model);
+  return client::EnsureAutoencoderArtifact(plan, r.autoencoder_model);
 }
 
 std::string ReadStamp(const std::string& path) {
@@ -84,7 +84,7 @@ StatusOr<RealFixture> RealFixtureFor(const Fixture& twin) {
   r.twin = twin;
   r.dir = BinDir() + "/tests/integration/fixture-mannersdb";
   r.gate_model = r.dir + "/gate.model";
-  r.ae_model = r.dir + "/ae.model";
+  r.autoencoder_model = r.dir + "/autoencoder.model";
   std::error_code ec;
   fs::create_directories(r.dir, ec);
   const int lock = ::open((r.dir + "/.lock").c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
@@ -93,8 +93,8 @@ StatusOr<RealFixture> RealFixtureFor(const Fixture& twin) {
   const std::string stamp = ReadStamp(twin.dir + "/stamp");
   Status st = Status::Ok();
   if (stamp.empty() || ReadStamp(r.dir + "/stamp") != stamp || !fs::exists(r.gate_model, ec) ||
-      !fs::exists(r.ae_model, ec)) {
-    for (const auto& p : {r.dir + "/stamp", r.gate_model, r.ae_model}) fs::remove(p, ec);
+      !fs::exists(r.autoencoder_model, ec)) {
+    for (const auto& p : {r.dir + "/stamp", r.gate_model, r.autoencoder_model}) fs::remove(p, ec);
     st = TrainReal(r);
     if (st.ok()) std::ofstream(r.dir + "/stamp") << stamp;
   }
@@ -104,11 +104,11 @@ StatusOr<RealFixture> RealFixtureFor(const Fixture& twin) {
   return r;
 }
 
-StatusOr<std::unique_ptr<client::Stack>> Start(const RealFixture& r, const std::string& ae_model,
+StatusOr<std::unique_ptr<client::Stack>> Start(const RealFixture& r, const std::string& autoencoder_model,
                                                const std::string& name, std::vector<std::string> llm_args) {
   Fixture f = r.twin;
   f.gate_model = r.gate_model;
-  f.ae_model = ae_model;
+  f.autoencoder_model = autoencoder_model;
   StackSpec spec;
   spec.llm_args = std::move(llm_args);
   spec.llm_args.insert(spec.llm_args.end(), {"--cache-l2", "none"});
@@ -178,7 +178,7 @@ TEST(MannersDbRoutes, TheAutoencoderIsTrainedForTheEightMannersDbSlots) {
   GRACE_REQUIRE_STACK(f);
   auto r = RealFixtureFor(f);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  auto ae = client::ReadArtifactInfo(r->ae_model);
+  auto ae = client::ReadArtifactInfo(r->autoencoder_model);
   ASSERT_TRUE(ae.ok()) << ae.status().ToString();
   EXPECT_EQ(ae->kind, core::DatasetKind::kMannersDb);
   EXPECT_TRUE(ae->synthetic) << "the 8-slot autoencoder is twin-trained and must say so";
@@ -196,7 +196,7 @@ TEST(MannersDbRoutes, TheAutoencoderIsTrainedForTheEightMannersDbSlots) {
   ASSERT_TRUE(data.ok());
   plan.data = *data;
   plan.replace_mismatched = false;
-  const Status refused = client::EnsureAeArtifact(plan, f.ae_model);
+  const Status refused = client::EnsureAutoencoderArtifact(plan, f.autoencoder_model);
   EXPECT_EQ(refused.code(), StatusCode::kFailedPrecondition) << refused.ToString();
   EXPECT_NE(refused.message().find("MANNERS-DB+ (9 actions)"), std::string::npos) << refused.message();
   EXPECT_NE(refused.message().find("MANNERS-DB (8 actions)"), std::string::npos) << refused.message();
@@ -207,7 +207,7 @@ TEST(MannersDbRoutes, RealSceneWithFreeTextExplanationIsCorrected) {
   GRACE_REQUIRE_STACK(f);
   auto r = RealFixtureFor(f);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  auto stack = Start(*r, r->ae_model, "mannersdb-replay", ReplayArgs());
+  auto stack = Start(*r, r->autoencoder_model, "mannersdb-replay", ReplayArgs());
   ASSERT_TRUE(stack.ok()) << stack.status().ToString();
   auto stub = OrchestratorStub((*stack)->orchestrator().address());
 
@@ -287,8 +287,8 @@ TEST(MannersDbRoutes, RealSceneWithFreeTextExplanationIsCorrected) {
 // Real (8-action) and twin (9-action) uncertain scenes with explanations in
 // one batch, against an autoencoder of one kind: the fitting scenes are
 // corrected, the others fail alone with FAILED_PRECONDITION naming the kinds.
-void ExpectMismatchFailsAlone(const RealFixture& r, const std::string& ae_model, core::DatasetKind ae_kind) {
-  auto stack = Start(r, ae_model, ae_kind == core::DatasetKind::kMannersDb ? "mismatch-8" : "mismatch-9", SimArgs());
+void ExpectMismatchFailsAlone(const RealFixture& r, const std::string& autoencoder_model, core::DatasetKind ae_kind) {
+  auto stack = Start(r, autoencoder_model, ae_kind == core::DatasetKind::kMannersDb ? "mismatch-8" : "mismatch-9", SimArgs());
   ASSERT_TRUE(stack.ok()) << stack.status().ToString();
   auto stub = OrchestratorStub((*stack)->orchestrator().address());
   std::vector<AssessRequest> real = RealTestScenes();
@@ -346,7 +346,7 @@ TEST(MannersDbRoutes, TwinSceneAgainstTheEightSlotAutoencoderIsFailedPreconditio
   GRACE_REQUIRE_STACK(f);
   auto r = RealFixtureFor(f);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  ExpectMismatchFailsAlone(*r, r->ae_model, core::DatasetKind::kMannersDb);
+  ExpectMismatchFailsAlone(*r, r->autoencoder_model, core::DatasetKind::kMannersDb);
 }
 
 TEST(MannersDbRoutes, RealSceneAgainstTheNineSlotAutoencoderIsFailedPrecondition) {
@@ -354,7 +354,7 @@ TEST(MannersDbRoutes, RealSceneAgainstTheNineSlotAutoencoderIsFailedPrecondition
   GRACE_REQUIRE_STACK(f);
   auto r = RealFixtureFor(f);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  ExpectMismatchFailsAlone(*r, f.ae_model, core::DatasetKind::kMannersDbPlus);
+  ExpectMismatchFailsAlone(*r, f.autoencoder_model, core::DatasetKind::kMannersDbPlus);
 }
 
 }  // namespace

@@ -80,7 +80,7 @@ StatusOr<std::unique_ptr<client::ServiceProcess>> StartSlowOrchestrator(client::
   spec.name = "orchestrator-slow";
   spec.binary = client::ServiceBinary(BinDir(), "orchestrator");
   spec.args = {"--listen", "127.0.0.1:0", "--metrics-listen", "127.0.0.1:0", "--gate", stack.gates()[0]->address(),
-               "--llm", slow_llm.address(), "--ae", stack.aes()[0]->address()};
+               "--llm", slow_llm.address(), "--autoencoder", stack.autoencoders()[0]->address()};
   spec.args.insert(spec.args.end(), extra_args.begin(), extra_args.end());
   spec.port_file = dir + "/orchestrator-slow.port.json";
   spec.log_file = dir + "/orchestrator-slow.log";
@@ -112,7 +112,7 @@ TEST(ScaleOut, BothReplicasServeAndKillingOneLosesNoScene) {
     const char* method;
   };
   for (const Check& c : {Check{&(*stack)->gates(), "Classify"}, Check{&(*stack)->llms(), "Score"},
-                         Check{&(*stack)->aes(), "Correct"}}) {
+                         Check{&(*stack)->autoencoders(), "Correct"}}) {
     ASSERT_EQ(c.set->size(), 2u);
     for (auto& p : *c.set) {
       const double calls = client::SumMetric(Metrics(*p), "grace_rpc_requests_total",

@@ -66,7 +66,7 @@ bool CommandExists(const std::vector<std::string>& words) {
 }
 
 Status BuildFixture(const Fixture& f) {
-  for (const auto& cmd : std::vector<std::vector<std::string>>{{"data", "synth"}, {"train", "gate"}, {"train", "ae"}}) {
+  for (const auto& cmd : std::vector<std::vector<std::string>>{{"data", "synth"}, {"train", "gate"}, {"train", "autoencoder"}}) {
     if (!CommandExists(cmd)) return FailedPrecondition("`grace " + cmd[0] + " " + cmd[1] + "` does not exist yet");
   }
   const std::string g = GraceBinary();
@@ -80,8 +80,8 @@ Status BuildFixture(const Fixture& f) {
   GRACE_RETURN_IF_ERROR(Train({g, "train", "gate", "--data", f.data, "--model", "lr", "--no-cv", "--candidates", "2",
                                "--out", f.gate_model_alt},
                               f.dir + "/train-gate-alt.log"));
-  GRACE_RETURN_IF_ERROR(Train({g, "train", "ae", "--data", f.data, "--llm", "flan-t5-xxl", "--max-epochs", "5", "--out",
-                               f.ae_model},
+  GRACE_RETURN_IF_ERROR(Train({g, "train", "autoencoder", "--data", f.data, "--llm", "flan-t5-xxl", "--max-epochs", "5", "--out",
+                               f.autoencoder_model},
                               f.dir + "/train-ae.log"));
   return Status::Ok();
 }
@@ -94,7 +94,7 @@ StatusOr<Fixture> SharedFixture() {
   f.data = f.dir + "/twin/annotations.csv";
   f.gate_model = f.dir + "/gate-svm.model";
   f.gate_model_alt = f.dir + "/gate-lr.model";
-  f.ae_model = f.dir + "/ae.model";
+  f.autoencoder_model = f.dir + "/autoencoder.model";
   std::error_code ec;
   fs::create_directories(f.dir, ec);
   // ctest runs test processes in parallel: one trains, the others wait.
@@ -105,9 +105,9 @@ StatusOr<Fixture> SharedFixture() {
   std::string stamp;
   std::ifstream(stamp_file) >> stamp;
   Status st = Status::Ok();
-  if (stamp != BuildStamp() || !fs::exists(f.ae_model, ec) || !fs::exists(f.gate_model_alt, ec)) {
+  if (stamp != BuildStamp() || !fs::exists(f.autoencoder_model, ec) || !fs::exists(f.gate_model_alt, ec)) {
     fs::remove(stamp_file, ec);
-    for (const auto& p : {f.gate_model, f.gate_model_alt, f.ae_model}) fs::remove(p, ec);
+    for (const auto& p : {f.gate_model, f.gate_model_alt, f.autoencoder_model}) fs::remove(p, ec);
     st = BuildFixture(f);
     if (st.ok()) std::ofstream(stamp_file) << BuildStamp();
   }
@@ -122,11 +122,11 @@ StatusOr<std::unique_ptr<client::Stack>> StartStack(const Fixture& f, const std:
   o.bin_dir = BinDir();
   o.work_dir = dir;
   o.gate_model = f.gate_model;
-  o.ae_model = f.ae_model;
+  o.autoencoder_model = f.autoencoder_model;
   o.llm_args = spec.llm_args.empty() ? std::vector<std::string>{"--backend", "sim", "--sim-preset", "flan-t5-xxl"}
                                      : spec.llm_args;
   o.orchestrator_args = spec.orchestrator_args;
-  o.gate_replicas = o.llm_replicas = o.ae_replicas = spec.replicas;
+  o.gate_replicas = o.llm_replicas = o.autoencoder_replicas = spec.replicas;
   o.log_level = "info";
   o.ready_timeout = std::chrono::milliseconds(60000);
   return client::Stack::Start(o);

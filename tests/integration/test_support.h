@@ -32,7 +32,7 @@ struct Fixture {
   std::string data;        // the annotation file the models were trained on
   std::string gate_model;  // svm
   std::string gate_model_alt;  // logistic regression: a different model id, for hot reload
-  std::string ae_model;
+  std::string autoencoder_model;
 };
 StatusOr<Fixture> SharedFixture();
 

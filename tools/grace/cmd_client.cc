@@ -392,7 +392,7 @@ void RegisterExplain(CLI::App& root) {
 // ---------------------------------------------------------------- up / down
 
 struct StackArgs {
-  std::string dir = "grace-stack", data, gate_model, ae_model, llm_backend = "auto", sim_preset = "flan-t5-xxl",
+  std::string dir = "grace-stack", data, gate_model, autoencoder_model, llm_backend = "auto", sim_preset = "flan-t5-xxl",
               replay, cache_l2, bin_dir, log_level = "warn";
   std::vector<std::string> llm_args;
   int replicas = 1;
@@ -406,7 +406,7 @@ void AddStackFlags(CLI::App* cmd, StackArgs& a) {
                   "8-action MANNERS-DB view), twin (MANNERS-DB+ twin, 9 actions), a file or a directory "
                   "(default: real when present, else twin)");
   cmd->add_option("--gate-model", a.gate_model, "Gate artifact (default DIR/gate.model, trained when missing or made for the other scene kind; a named one must fit the data)");
-  cmd->add_option("--ae-model", a.ae_model, "Autoencoder artifact (default DIR/ae.model, trained when missing or made for the other scene kind; a named one must fit the data)");
+  cmd->add_option("--autoencoder-model", a.autoencoder_model, "Autoencoder artifact (default DIR/autoencoder.model, trained when missing or made for the other scene kind; a named one must fit the data)");
   cmd->add_option("--llm-backend", a.llm_backend,
                   "sim, replay or auto (replay of the real flan-t5 answers with real data, else sim)")
       ->check(CLI::IsMember({"auto", "sim", "replay"}))
@@ -441,15 +441,15 @@ StatusOr<std::unique_ptr<client::Stack>> BringUp(const StackArgs& a, client::Dat
   o.bin_dir = a.bin_dir.empty() ? client::DefaultBinDir() : a.bin_dir;
   o.work_dir = dir;
   o.gate_model = a.gate_model.empty() ? dir + "/gate.model" : a.gate_model;
-  o.ae_model = a.ae_model.empty() ? dir + "/ae.model" : a.ae_model;
+  o.autoencoder_model = a.autoencoder_model.empty() ? dir + "/autoencoder.model" : a.autoencoder_model;
   std::cerr << "serving " << client::KindDescription(data->kind) << " scenes; gate and autoencoder are trained for them\n";
   // Default artifacts trained for the other kind of scene (say, a --dir
   // that served the twin before) are retrained; named ones are refused.
   plan.replace_mismatched = a.gate_model.empty();
   GRACE_RETURN_IF_ERROR(client::EnsureGateArtifact(plan, o.gate_model));
-  plan.replace_mismatched = a.ae_model.empty();
-  GRACE_RETURN_IF_ERROR(client::EnsureAeArtifact(plan, o.ae_model));
-  for (const auto& [what, path] : {std::pair{"gate", o.gate_model}, std::pair{"autoencoder", o.ae_model}}) {
+  plan.replace_mismatched = a.autoencoder_model.empty();
+  GRACE_RETURN_IF_ERROR(client::EnsureAutoencoderArtifact(plan, o.autoencoder_model));
+  for (const auto& [what, path] : {std::pair{"gate", o.gate_model}, std::pair{"autoencoder", o.autoencoder_model}}) {
     auto info = client::ReadArtifactInfo(path);
     std::cerr << what << ": " << path << " (" << (info.ok() ? info->ToString() : info.status().message()) << ")\n";
   }
@@ -467,7 +467,7 @@ StatusOr<std::unique_ptr<client::Stack>> BringUp(const StackArgs& a, client::Dat
   }
   if (!a.cache_l2.empty()) o.llm_args.insert(o.llm_args.end(), {"--cache-l2", a.cache_l2});
   o.llm_args.insert(o.llm_args.end(), a.llm_args.begin(), a.llm_args.end());
-  o.gate_replicas = o.llm_replicas = o.ae_replicas = a.replicas;
+  o.gate_replicas = o.llm_replicas = o.autoencoder_replicas = a.replicas;
   o.fixed_ports = a.fixed_ports;
   o.detach = a.detach;
   o.log_level = a.log_level;

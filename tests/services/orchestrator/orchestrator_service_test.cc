@@ -18,7 +18,7 @@
 
 #include <prometheus/text_serializer.h>
 
-#include "services/autoencoder/ae_service.h"
+#include "services/autoencoder/autoencoder_service.h"
 #include "tests/services/autoencoder/tiny_ae.h"
 #include "tests/services/common/loopback.h"
 #include "tests/services/orchestrator/fakes.h"
@@ -55,7 +55,7 @@ class OrchestratorTest : public ::testing::Test {
     BackendTargets targets;
     targets.gate = gate_server_->target();
     targets.llm = llm_target.empty() ? llm_server_->target() : llm_target;
-    targets.ae = ae_server_->target();
+    targets.autoencoder = ae_server_->target();
     auto backends = Backends::Create(targets, registry_.get());
     ASSERT_TRUE(backends.ok()) << backends.status().message();
     service_ = std::make_unique<OrchestratorService>(std::move(*backends), options, registry_.get());

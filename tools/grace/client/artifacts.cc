@@ -222,7 +222,7 @@ Status EnsureGateArtifact(const TrainPlan& plan, const std::string& out_path) {
   return RunTraining(plan, "gate", plan.data.description, argv, out_path);
 }
 
-Status EnsureAeArtifact(const TrainPlan& plan, const std::string& out_path) {
+Status EnsureAutoencoderArtifact(const TrainPlan& plan, const std::string& out_path) {
   auto keep = KeepExisting(plan, "autoencoder", out_path);
   if (!keep.ok()) return keep.status();
   if (*keep) return Status::Ok();
@@ -248,7 +248,7 @@ Status EnsureAeArtifact(const TrainPlan& plan, const std::string& out_path) {
     }
     spdlog::warn("{} has no explanations: training the autoencoder on {}", plan.data.description, trained_on);
   }
-  std::vector<std::string> argv{plan.grace_binary, "train", "ae", "--data", annotations};
+  std::vector<std::string> argv{plan.grace_binary, "train", "autoencoder", "--data", annotations};
   argv.insert(argv.end(), {"--llm", plan.sim_preset});
   argv.insert(argv.end(), {"--out", out_path});
   argv.insert(argv.end(), plan.ae_extra.begin(), plan.ae_extra.end());

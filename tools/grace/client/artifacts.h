@@ -60,7 +60,7 @@ struct TrainPlan {
 // Trains out_path unless it exists and fits plan.data.kind. Logs to
 // work_dir/train-<what>.log; a failure quotes the end of the log.
 Status EnsureGateArtifact(const TrainPlan& plan, const std::string& out_path);
-Status EnsureAeArtifact(const TrainPlan& plan, const std::string& out_path);
+Status EnsureAutoencoderArtifact(const TrainPlan& plan, const std::string& out_path);
 
 // What a gate or autoencoder artifact says about itself.
 struct ArtifactInfo {

@@ -27,7 +27,7 @@ std::string DefaultBinDir() {
 
 std::string ServiceBinary(const std::string& bin_dir, std::string_view service) {
   const std::string s(service);
-  return (fs::path(bin_dir) / "services" / s / ("grace-" + std::string(s == "autoencoder" ? "ae" : s))).string();
+  return (fs::path(bin_dir) / "services" / s / ("grace-" + std::string(s))).string();
 }
 
 namespace {
@@ -40,7 +40,7 @@ struct ServiceDefaults {
 constexpr ServiceDefaults kOrchestrator{"orchestrator", 7100, 9100};
 constexpr ServiceDefaults kGate{"gate", 7101, 9101};
 constexpr ServiceDefaults kLlm{"llm", 7102, 9102};
-constexpr ServiceDefaults kAe{"autoencoder", 7103, 9103};
+constexpr ServiceDefaults kAutoencoder{"autoencoder", 7103, 9103};
 
 StatusOr<std::unique_ptr<ServiceProcess>> StartOne(const StackOptions& o, const ServiceDefaults& d, int replica,
                                                   std::vector<std::string> args) {
@@ -77,7 +77,7 @@ StatusOr<std::unique_ptr<Stack>> Stack::Start(const StackOptions& o) {
   fs::create_directories(o.work_dir, ec);
   if (ec) return Internal("cannot create " + o.work_dir + ": " + ec.message());
   if (o.gate_model.empty()) return InvalidArgument("no gate model (--gate-model)");
-  if (o.ae_model.empty()) return InvalidArgument("no autoencoder model (--ae-model)");
+  if (o.autoencoder_model.empty()) return InvalidArgument("no autoencoder model (--autoencoder-model)");
   auto stack = std::unique_ptr<Stack>(new Stack());
   // The backends load their models in parallel: start all, then wait. Each
   // Start already waits for SERVING, so start them one after another but
@@ -93,10 +93,10 @@ StatusOr<std::unique_ptr<Stack>> Stack::Start(const StackOptions& o) {
   };
   Status st = add(stack->gates_, kGate, o.gate_replicas, {"--model", o.gate_model});
   if (st.ok()) st = add(stack->llms_, kLlm, o.llm_replicas, o.llm_args);
-  if (st.ok()) st = add(stack->aes_, kAe, o.ae_replicas, {"--model", o.ae_model});
+  if (st.ok()) st = add(stack->autoencoders_, kAutoencoder, o.autoencoder_replicas, {"--model", o.autoencoder_model});
   if (st.ok()) {
     std::vector<std::string> args{"--gate", AddressList(stack->gates_), "--llm", AddressList(stack->llms_),
-                                  "--ae", AddressList(stack->aes_)};
+                                  "--autoencoder", AddressList(stack->autoencoders_)};
     args.insert(args.end(), o.orchestrator_args.begin(), o.orchestrator_args.end());
     auto p = StartOne(o, kOrchestrator, 0, args);
     if (p.ok()) {
@@ -115,7 +115,7 @@ StatusOr<std::unique_ptr<Stack>> Stack::Start(const StackOptions& o) {
 std::vector<ServiceProcess*> Stack::All() {
   std::vector<ServiceProcess*> out;
   if (orchestrator_) out.push_back(orchestrator_.get());
-  for (auto* set : {&gates_, &llms_, &aes_}) {
+  for (auto* set : {&gates_, &llms_, &autoencoders_}) {
     for (auto& p : *set) out.push_back(p.get());
   }
   return out;
@@ -124,10 +124,10 @@ std::vector<ServiceProcess*> Stack::All() {
 void Stack::Stop(std::chrono::milliseconds grace) {
   if (released_) return;
   if (orchestrator_) orchestrator_->Terminate(grace);
-  for (auto* set : {&gates_, &llms_, &aes_}) {
+  for (auto* set : {&gates_, &llms_, &autoencoders_}) {
     for (auto& p : *set) p->Signal(SIGTERM);
   }
-  for (auto* set : {&gates_, &llms_, &aes_}) {
+  for (auto* set : {&gates_, &llms_, &autoencoders_}) {
     for (auto& p : *set) p->Terminate(grace);
   }
 }
@@ -149,7 +149,7 @@ nlohmann::json Stack::State() const {
                         {"log", p.log_file()}});
   };
   if (orchestrator_) add(*orchestrator_);
-  for (auto* set : {&gates_, &llms_, &aes_}) {
+  for (auto* set : {&gates_, &llms_, &autoencoders_}) {
     for (const auto& p : *set) add(*p);
   }
   return {{"services", services}};
@@ -179,7 +179,7 @@ StatusOr<std::unique_ptr<Stack>> Stack::FromStateFile(const std::string& path) {
     } else if (name.rfind("llm", 0) == 0) {
       stack->llms_.push_back(std::move(p));
     } else {
-      stack->aes_.push_back(std::move(p));
+      stack->autoencoders_.push_back(std::move(p));
     }
   }
   return stack;
@@ -191,7 +191,7 @@ std::string Stack::Describe() const {
     out += fmt::format("  {:<14} grpc {:<16} metrics {}  (pid {})\n", p.name(), p.address(), p.metrics_url(), p.pid());
   };
   if (orchestrator_) line(*orchestrator_);
-  for (auto* set : {&gates_, &llms_, &aes_}) {
+  for (auto* set : {&gates_, &llms_, &autoencoders_}) {
     for (const auto& p : *set) line(*p);
   }
   return out;

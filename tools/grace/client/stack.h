@@ -25,13 +25,13 @@ struct StackOptions {
   std::string bin_dir;   // build directory
   std::string work_dir;  // port files and logs
   std::string gate_model;
-  std::string ae_model;
+  std::string autoencoder_model;
   // Backend flags for grace-llm, e.g. {"--backend", "sim", "--sim-preset", "flan-t5-xxl"}.
   std::vector<std::string> llm_args;
   std::vector<std::string> orchestrator_args;  // extra flags
   int gate_replicas = 1;
   int llm_replicas = 1;
-  int ae_replicas = 1;
+  int autoencoder_replicas = 1;
   // Fixed default ports (7100-7103, 9100-9103) instead of ephemeral ones;
   // replicas beyond the first always get ephemeral ports.
   bool fixed_ports = false;
@@ -56,7 +56,7 @@ class Stack {
   ServiceProcess& orchestrator() { return *orchestrator_; }
   std::vector<std::unique_ptr<ServiceProcess>>& gates() { return gates_; }
   std::vector<std::unique_ptr<ServiceProcess>>& llms() { return llms_; }
-  std::vector<std::unique_ptr<ServiceProcess>>& aes() { return aes_; }
+  std::vector<std::unique_ptr<ServiceProcess>>& autoencoders() { return autoencoders_; }
   std::vector<ServiceProcess*> All();
 
   nlohmann::json State() const;
@@ -65,7 +65,7 @@ class Stack {
 
  private:
   Stack() = default;
-  std::vector<std::unique_ptr<ServiceProcess>> gates_, llms_, aes_;
+  std::vector<std::unique_ptr<ServiceProcess>> gates_, llms_, autoencoders_;
   std::unique_ptr<ServiceProcess> orchestrator_;
   bool released_ = false;
 };

@@ -1,8 +1,8 @@
-// grace-ae over real gRPC on loopback: Correct / Explain agree with the model
+// grace-autoencoder over real gRPC on loopback: Correct / Explain agree with the model
 // called directly, validation names the field, health waits for the model,
 // hot reload swaps the model id without a failed call, a bad artifact keeps
 // the old model, and the binary exits 2 on a bad artifact.
-#include "services/autoencoder/ae_service.h"
+#include "services/autoencoder/autoencoder_service.h"
 
 #include <atomic>
 #include <cmath>
@@ -24,7 +24,7 @@
 #include "tests/services/autoencoder/tiny_ae.h"
 #include "tests/services/common/loopback.h"
 
-namespace grace::services::ae {
+namespace grace::services::autoencoder {
 namespace {
 
 using namespace std::chrono_literals;
@@ -48,7 +48,7 @@ void AddScores(google::protobuf::RepeatedPtrField<ActionScore>* out, double base
 class AeServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = testing::TempDir("grace-ae-test");
+    dir_ = testing::TempDir("grace-autoencoder-test");
     path_ = dir_ + "/ae.json";
     testing::WriteTinyAe(path_, "ae-one", 1);
     server_ = std::make_unique<rpc::Server>("autoencoder", testing::LoopbackOptions());
@@ -272,9 +272,9 @@ TEST_F(AeServiceTest, HotReloadSwapsTheModelWithoutAFailedCall) {
 }
 
 TEST(AeBinary, BadArtifactExitsWithCode2) {
-  const std::string binary = std::string(GRACE_BINARY_DIR) + "/services/autoencoder/grace-ae";
+  const std::string binary = std::string(GRACE_BINARY_DIR) + "/services/autoencoder/grace-autoencoder";
   if (!std::filesystem::exists(binary)) GTEST_SKIP() << binary << " not built";
-  const std::string dir = testing::TempDir("grace-ae-bin");
+  const std::string dir = testing::TempDir("grace-autoencoder-bin");
   { std::ofstream(dir + "/bad.json") << "{\"format\": \"something else\"}"; }
   const std::string cmd = binary + " --model " + dir + "/bad.json --listen 127.0.0.1:0 --metrics-listen 127.0.0.1:0 " +
                           "--log-level error 2>" + dir + "/err.txt";
@@ -288,4 +288,4 @@ TEST(AeBinary, BadArtifactExitsWithCode2) {
 }
 
 }  // namespace
-}  // namespace grace::services::ae
+}  // namespace grace::services::autoencoder

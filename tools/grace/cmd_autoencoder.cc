@@ -421,7 +421,8 @@ void Register(CLI::App& root) {
   sc->callback([s] { ExitCode() = RunEvalScores(*s); });
 
   CLI::App* train = GetOrAddSubcommand(root, "train", "Train models and write their artifacts");
-  CLI::App* ae = train->add_subcommand("ae", "Train the GRACE autoencoder (or a baseline corrector); write its artifact");
+  CLI::App* ae = train->add_subcommand("autoencoder", "Train the GRACE autoencoder (or a baseline corrector); write its artifact (alias: ae)");
+  ae->alias("ae");
   auto t = std::make_shared<TrainAeArgs>();
   ae->add_option("--data", t->data, "Dataset (MANNERS-DB CSV or the project's own format)")->required();
   ae->add_option("--llm", t->preset, "Simulated LLM preset (SYNTHETIC)");
@@ -441,7 +442,7 @@ void Register(CLI::App& root) {
   ex->callback([e] { ExitCode() = RunExplain(*e); });
 }
 
-CommandGroup kGroup("ae", Register);
+CommandGroup kGroup("autoencoder", Register);
 
 }  // namespace
 }  // namespace grace::cli

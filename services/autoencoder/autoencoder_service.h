@@ -1,4 +1,4 @@
-// grace-ae: the GRACE autoencoder behind gRPC (grace.v1.AutoencoderService).
+// grace-autoencoder: the GRACE autoencoder behind gRPC (grace.v1.AutoencoderService).
 // Correct(S_LLM, E_human) -> S', E' (condition c0); Explain(S_human) -> the
 // seven categories most likely first, plus S' (condition c1). Both take
 // batches. The model is reloadable (SIGHUP) without failing a call.
@@ -18,7 +18,7 @@
 #include "common/rpc/reloadable.h"
 #include "grace/v1/autoencoder.grpc.pb.h"
 
-namespace grace::services::ae {
+namespace grace::services::autoencoder {
 
 // Reads one score vector in the model's slot order into row `row` of `out`.
 // Every slot needs exactly one score; in MANNERS-DB the 8th slot takes
@@ -62,4 +62,4 @@ class AutoencoderService final : public grace::v1::AutoencoderService::CallbackS
   rpc::Reloadable<ml::GraceModel> model_;
 };
 
-}  // namespace grace::services::ae
+}  // namespace grace::services::autoencoder

@@ -1,4 +1,4 @@
-#include "services/autoencoder/ae_service.h"
+#include "services/autoencoder/autoencoder_service.h"
 
 #include <algorithm>
 #include <array>
@@ -9,7 +9,7 @@
 #include "common/core/explanation.h"
 #include "common/rpc/channel.h"
 
-namespace grace::services::ae {
+namespace grace::services::autoencoder {
 namespace {
 
 std::string ActionName(core::Action a) { return grace::v1::Action_Name(api::ActionToProto(a)); }
@@ -265,4 +265,4 @@ grpc::ServerUnaryReactor* AutoencoderService::GetModelInfo(grpc::CallbackServerC
   return reactor;
 }
 
-}  // namespace grace::services::ae
+}  // namespace grace::services::autoencoder
