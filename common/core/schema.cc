@@ -241,4 +241,12 @@ Status ValidateScore(double score, std::string_view field) {
   return Status::Ok();
 }
 
+DatasetKind KindOf(const Scene& scene) {
+  return scene.robot == Robot::kUnspecified ? DatasetKind::kMannersDb : DatasetKind::kMannersDbPlus;
+}
+
+DatasetKind OtherKind(DatasetKind kind) {
+  return kind == DatasetKind::kMannersDb ? DatasetKind::kMannersDbPlus : DatasetKind::kMannersDb;
+}
+
 }  // namespace grace::core

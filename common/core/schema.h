@@ -99,6 +99,12 @@ struct Scene {
   bool using_circle() const { return features[kUsingCircleIndex] >= 0.5; }
 };
 
+// The dataset kind a scene belongs to: a scene that names a robot is a
+// MANNERS-DB+ scene (9 actions, robot one-hot), one without is MANNERS-DB.
+DatasetKind KindOf(const Scene& scene);
+// MANNERS-DB for MANNERS-DB+ and the other way round.
+DatasetKind OtherKind(DatasetKind kind);
+
 // Model input vector: 29 features, plus the robot one-hot for MANNERS-DB+.
 std::vector<double> ModelFeatures(const Scene& scene, DatasetKind kind);
 int ModelFeatureCount(DatasetKind kind);

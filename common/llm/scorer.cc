@@ -189,9 +189,7 @@ StatusOr<std::vector<SceneScores>> LlmScorer::Score(std::span<const core::Scene>
     results[i].scene_id = scene.id;
     std::vector<core::Action> scene_actions;
     if (actions.empty()) {
-      scene_actions = core::SceneActions(
-          scene.robot == core::Robot::kUnspecified ? core::DatasetKind::kMannersDb : core::DatasetKind::kMannersDbPlus,
-          scene.using_circle());
+      scene_actions = core::SceneActions(core::KindOf(scene), scene.using_circle());
     } else {
       scene_actions.assign(actions.begin(), actions.end());
     }

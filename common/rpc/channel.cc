@@ -80,16 +80,4 @@ StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(std::string_view targets, s
   return grpc::CreateCustomChannel(*target, grpc::InsecureChannelCredentials(), args);
 }
 
-grpc::Status ToGrpc(const Status& s) {
-  if (s.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), s.message());
-}
-
-Status FromGrpc(const grpc::Status& s, std::string_view context) {
-  if (s.ok()) return Status::Ok();
-  std::string msg = s.error_message();
-  if (!context.empty()) msg = std::string(context) + ": " + msg;
-  return Status(static_cast<StatusCode>(s.error_code()), msg);
-}
-
 }  // namespace grace::rpc

@@ -22,8 +22,4 @@ StatusOr<std::string> ResolveTarget(std::string_view targets);
 StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(std::string_view targets,
                                                      std::string_view service_full_name);
 
-// grace::Status <-> grpc::Status (codes are numerically equal).
-grpc::Status ToGrpc(const Status& status);
-Status FromGrpc(const grpc::Status& status, std::string_view context = "");
-
 }  // namespace grace::rpc

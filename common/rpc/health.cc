@@ -7,6 +7,7 @@
 #include <grpcpp/generic/generic_stub.h>
 
 #include "common/rpc/channel.h"
+#include "common/rpc/grpc_status.h"
 
 namespace grace::rpc {
 namespace {

@@ -8,6 +8,7 @@
 #include "common/api/convert.h"
 #include "common/core/explanation.h"
 #include "common/rpc/channel.h"
+#include "common/rpc/grpc_status.h"
 
 namespace grace::services::autoencoder {
 namespace {
@@ -36,8 +37,7 @@ std::string KindName(core::DatasetKind kind) { return std::string(core::DatasetK
 // serves scenes its autoencoder was not trained for. Returns that kind.
 std::optional<core::DatasetKind> OtherKindScene(const google::protobuf::RepeatedPtrField<grace::v1::ActionScore>& scores,
                                                 core::DatasetKind kind) {
-  const core::DatasetKind other =
-      kind == core::DatasetKind::kMannersDb ? core::DatasetKind::kMannersDbPlus : core::DatasetKind::kMannersDb;
+  const core::DatasetKind other = core::OtherKind(kind);
   if (scores.size() != core::ActionSlotCount(other)) return std::nullopt;
   std::array<bool, core::kActionCount + 1> given{};
   for (const auto& s : scores) {

@@ -4,6 +4,7 @@
 
 #include "common/api/convert.h"
 #include "common/rpc/channel.h"
+#include "common/rpc/grpc_status.h"
 
 namespace grace::services::gate {
 namespace {

@@ -4,6 +4,7 @@
 
 #include "common/api/convert.h"
 #include "common/rpc/channel.h"
+#include "common/rpc/grpc_status.h"
 
 namespace grace::services::llm {
 namespace {
@@ -27,7 +28,7 @@ grpc::Status LlmService::DoScore(const grace::v1::ScoreRequest& request, grace::
   for (int i = 0; i < request.scenes_size(); ++i) {
     auto scene = api::SceneFromProto(request.scenes(i), "scenes[" + std::to_string(i) + "]");
     if (!scene.ok()) return rpc::ToGrpc(scene.status());
-    items += actions.empty() ? (scene->robot == core::Robot::kUnspecified ? 8 : 9) : actions.size();
+    items += actions.empty() ? core::ActionSlotCount(core::KindOf(*scene)) : actions.size();
     scenes.push_back(std::move(*scene));
   }
   if (items > kMaxScoreItems) {

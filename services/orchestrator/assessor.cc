@@ -17,10 +17,6 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::string ActionName(core::Action a) { return grace::v1::Action_Name(api::ActionToProto(a)); }
 
-core::DatasetKind KindOf(const core::Scene& scene) {
-  return scene.robot == core::Robot::kUnspecified ? core::DatasetKind::kMannersDb : core::DatasetKind::kMannersDbPlus;
-}
-
 // Starts an async call; done(call) runs on a gRPC thread when it completes.
 template <typename Req, typename Resp, typename Start, typename Done>
 void Invoke(Backends* backends, Backend which, Deadline deadline, std::shared_ptr<Call<Req, Resp>> call, Start start,
@@ -461,7 +457,7 @@ Status PrepareItem(AssessItem* item) {
   auto scene = api::SceneFromProto(req.scene(), "scene");
   if (!scene.ok()) return scene.status();
   item->scene = std::move(*scene);
-  const core::DatasetKind kind = KindOf(item->scene);
+  const core::DatasetKind kind = core::KindOf(item->scene);
   const bool circle = item->scene.using_circle();
   item->scene_actions = core::SceneActions(kind, circle);
   if (req.actions_size() == 0) {

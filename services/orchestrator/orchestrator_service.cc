@@ -7,6 +7,7 @@
 
 #include "common/api/convert.h"
 #include "common/rpc/channel.h"
+#include "common/rpc/grpc_status.h"
 #include "services/orchestrator/call.h"
 
 namespace grace::services::orchestrator {
@@ -188,8 +189,7 @@ class StreamReactor final : public grpc::ServerBidiReactor<AssessRequest, Assess
 // The human scores of an Explain call in the scene's slot order.
 Status ReadHumanScores(const grace::v1::ExplainScoresRequest& request, const core::Scene& scene,
                        grace::v1::ExplainInput* out) {
-  const core::DatasetKind kind =
-      scene.robot == core::Robot::kUnspecified ? core::DatasetKind::kMannersDb : core::DatasetKind::kMannersDbPlus;
+  const core::DatasetKind kind = core::KindOf(scene);
   const bool circle = scene.using_circle();
   const std::vector<core::Action> actions = core::SceneActions(kind, circle);
   std::vector<int> given_at(actions.size(), -1);

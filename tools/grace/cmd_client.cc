@@ -23,6 +23,7 @@
 #include "common/core/schema.h"
 #include "common/data/csv.h"
 #include "common/rpc/channel.h"
+#include "common/rpc/grpc_status.h"
 #include "common/rpc/health.h"
 #include "grace/v1/orchestrator.grpc.pb.h"
 #include "tools/grace/client/artifacts.h"

@@ -1,4 +1,5 @@
 #include "common/rpc/channel.h"
+#include "common/rpc/grpc_status.h"
 
 #include <gtest/gtest.h>
 
