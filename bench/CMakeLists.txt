@@ -1,8 +1,8 @@
-# Google Benchmark binaries (built with -DGRACE_BENCHMARKS=ON, the default).
-# Each bench/<topic>.cmake adds its own executable(s); add a file, not a line
-# here:
-#   nn.cmake   grace_bench_nn   autoencoder inference/training vs PyTorch CPU
-file(GLOB grace_bench_parts CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
-foreach(part IN LISTS grace_bench_parts)
-  include(${part})
-endforeach()
+# Google Benchmark binaries (built with -DGRACE_BENCHMARKS=ON, the default),
+# one file per topic:
+#   gate.cmake  gate_kernel_bench                  the SVM gate's RBF expansion
+#   llm.cmake   llm_cache_bench, llm_score_bench   top-k cache, cached Score
+#   nn.cmake    grace_bench_nn                     autoencoder vs PyTorch CPU
+include(${CMAKE_CURRENT_SOURCE_DIR}/gate.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/llm.cmake)
+include(${CMAKE_CURRENT_SOURCE_DIR}/nn.cmake)

@@ -1,7 +1,5 @@
 # gate: the SVM gate's decision function, batch of 100 scenes.
 #   gate_kernel_bench   vectorised float RbfExpansion vs the double Eigen
 #                       expression it replaced, side by side
-if(TARGET benchmark::benchmark AND TARGET grace_ml)
-  add_executable(gate_kernel_bench ${CMAKE_CURRENT_LIST_DIR}/gate_kernel_bench.cc)
-  target_link_libraries(gate_kernel_bench PRIVATE grace_ml benchmark::benchmark)
-endif()
+add_executable(gate_kernel_bench ${CMAKE_CURRENT_LIST_DIR}/gate_kernel_bench.cc)
+target_link_libraries(gate_kernel_bench PRIVATE grace_ml_gate benchmark::benchmark)

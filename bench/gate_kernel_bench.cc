@@ -6,7 +6,7 @@
 
 #include <benchmark/benchmark.h>
 
-#include "common/ml/rbf_kernel.h"
+#include "common/ml/gate/rbf_kernel.h"
 
 namespace grace::ml {
 namespace {

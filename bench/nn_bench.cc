@@ -18,7 +18,7 @@
 #include <benchmark/benchmark.h>
 #include <nlohmann/json.hpp>
 
-#include "common/ml/grace_model.h"
+#include "common/ml/nn/grace_model.h"
 #include "common/ml/nn/autoencoder.h"
 #include "common/ml/nn/trainer.h"
 

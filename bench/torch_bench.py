@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """PyTorch CPU side of bench/nn_bench.cc: loads the C++ artifact's weights
 (base64 float32, row-major, same tensor names) into the reference network of
-tests/common/ml/torch_reference.py and times inference (correction
+tests/common/eval/torch_reference.py and times inference (correction
 condition) and training epochs. Prints JSON: medians in seconds.
 
   /usr/bin/python3 bench/torch_bench.py --model M.json --threads 1 \

@@ -1,13 +1,17 @@
+# One library per folder (see each folder's CMakeLists.txt):
+#   core/  grace_core        scene schema, actions, explanations, Status
+#   data/  grace_data        datasets, twin; data/csv, data/llm_results, data/sim_llm
+#   ml/    grace_ml_gate, grace_ml_nn   the served models (ml/gate, ml/nn)
+#   eval/  grace_eval        research: weak labels, CV, Table I-III, artifact training
+#   llm/   grace_llm         prompts, backends, top-k cache
+#   rpc/   grace_rpc         server bootstrap, channels
+#   api/   grace_api_convert proto <-> core conversions
 add_library(grace_core STATIC core/status.cc core/schema.cc core/explanation.cc)
 target_link_libraries(grace_core PUBLIC Threads::Threads)
 
-foreach(dir data ml llm rpc)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
-endforeach()
-
-# proto <-> core conversions (grace_api_convert), shared by services and clients.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/api/CMakeLists.txt)
-  add_subdirectory(api)
-endif()
+add_subdirectory(data)
+add_subdirectory(ml)
+add_subdirectory(eval)
+add_subdirectory(llm)
+add_subdirectory(rpc)
+add_subdirectory(api)

@@ -6,7 +6,7 @@
 
 #include <fmt/format.h>
 
-#include "common/data/random.h"
+#include "common/data/sim_llm/random.h"
 #include "common/data/stats.h"
 #include "common/data/twin.h"
 

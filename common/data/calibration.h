@@ -7,14 +7,14 @@
 #include <vector>
 
 #include "common/data/dataset.h"
-#include "common/data/sim_llm.h"
+#include "common/data/sim_llm/sim_llm.h"
 
 namespace grace::data {
 
 // Share of scenes in the uncertain cluster: k-means++ (k = 2, `restarts`
 // seeded restarts, best inertia) on the per-scene per-action variance
 // vectors; the centroid with the higher mean variance is uncertain.
-// (A small local k-means: grace_data does not depend on grace_ml.)
+// (A small local k-means: grace_data does not depend on grace_eval.)
 double UncertainClusterShare(const Dataset& dataset, uint64_t seed = 0, int restarts = 10);
 // Per-scene labels (1 = uncertain) from the same clustering.
 std::vector<int> UncertainClusterLabels(const Dataset& dataset, uint64_t seed = 0, int restarts = 10);

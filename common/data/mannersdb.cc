@@ -38,19 +38,16 @@ bool IsMannersDbHeader(const std::vector<std::string>& header) {
 
 StatusOr<Dataset> MannersDbFromTable(const CsvTable& table) {
   constexpr int kSlots = 8;
-  auto stamp_col = table.RequireColumn(kStampColumn);
-  if (!stamp_col.ok()) return stamp_col.status();
+  GRACE_ASSIGN_OR_RETURN(auto stamp_col, table.RequireColumn(kStampColumn));
   std::array<int, core::kSceneFeatureCount> feature_cols{};
   for (int f = 0; f < core::kSceneFeatureCount; ++f) {
-    auto c = table.RequireColumn(core::SceneFeatures()[f].column);
-    if (!c.ok()) return c.status();
-    feature_cols[f] = *c;
+    GRACE_ASSIGN_OR_RETURN(auto c, table.RequireColumn(core::SceneFeatures()[f].column));
+    feature_cols[f] = c;
   }
   std::array<int, kSlots> score_cols{};
   for (int s = 0; s < kSlots; ++s) {
-    auto c = table.RequireColumn(MannersDbScoreColumn(s));
-    if (!c.ok()) return c.status();
-    score_cols[s] = *c;
+    GRACE_ASSIGN_OR_RETURN(auto c, table.RequireColumn(MannersDbScoreColumn(s)));
+    score_cols[s] = c;
   }
 
   Dataset ds;
@@ -62,23 +59,21 @@ StatusOr<Dataset> MannersDbFromTable(const CsvTable& table) {
   bool any_sentinel = false;
 
   for (const CsvRecord& row : table.rows) {
-    const std::string& stamp = row.fields[*stamp_col];
-    if (stamp.empty()) return table.CellError(row, *stamp_col, "is empty, expected a scene id");
+    const std::string& stamp = row.fields[stamp_col];
+    if (stamp.empty()) return table.CellError(row, stamp_col, "is empty, expected a scene id");
     std::array<double, core::kSceneFeatureCount> features{};
     for (int f = 0; f < core::kSceneFeatureCount; ++f) {
-      auto v = table.Number(row, feature_cols[f]);
-      if (!v.ok()) return v.status();
-      features[f] = *v;
-      if (*v < 0.0 || *v > 1.0) all_unit_range = false;
-      if (IsSentinelFeature(f, *v)) any_sentinel = true;
+      GRACE_ASSIGN_OR_RETURN(auto v, table.Number(row, feature_cols[f]));
+      features[f] = v;
+      if (v < 0.0 || v > 1.0) all_unit_range = false;
+      if (IsSentinelFeature(f, v)) any_sentinel = true;
     }
     Annotation ann;
     ann.scores.resize(kSlots);
     for (int s = 0; s < kSlots; ++s) {
-      auto v = table.Number(row, score_cols[s]);
-      if (!v.ok()) return v.status();
-      if (*v < 1.0 || *v > 5.0) return table.CellError(row, score_cols[s], "is not a score in 1..5");
-      ann.scores[s] = *v;
+      GRACE_ASSIGN_OR_RETURN(auto v, table.Number(row, score_cols[s]));
+      if (v < 1.0 || v > 5.0) return table.CellError(row, score_cols[s], "is not a score in 1..5");
+      ann.scores[s] = v;
     }
     auto [it, inserted] = scene_of_stamp.emplace(stamp, static_cast<int>(ds.scenes.size()));
     if (inserted) {
@@ -127,9 +122,8 @@ StatusOr<Dataset> MannersDbFromTable(const CsvTable& table) {
 }
 
 StatusOr<Dataset> ReadMannersDbCsv(const std::string& path) {
-  auto table = ReadCsvFile(path);
-  if (!table.ok()) return table.status();
-  return MannersDbFromTable(*table);
+  GRACE_ASSIGN_OR_RETURN(auto table, ReadCsvFile(path));
+  return MannersDbFromTable(table);
 }
 
 }  // namespace grace::data

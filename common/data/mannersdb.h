@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "common/data/csv.h"
+#include "common/data/csv/csv.h"
 #include "common/data/dataset.h"
 
 namespace grace::data {

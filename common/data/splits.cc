@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <map>
 
-#include "common/data/random.h"
+#include "common/data/sim_llm/random.h"
 
 namespace grace::data {
 namespace {
@@ -96,6 +96,13 @@ std::vector<int> SceneGroups(const Dataset& dataset) {
   std::vector<int> g;
   g.reserve(dataset.annotations.size());
   for (const auto& a : dataset.annotations) g.push_back(a.scene_index);
+  return g;
+}
+
+std::vector<int> SceneGroups(const Dataset& dataset, std::span<const int> annotations) {
+  std::vector<int> g;
+  g.reserve(annotations.size());
+  for (int a : annotations) g.push_back(dataset.annotations[a].scene_index);
   return g;
 }
 

@@ -1,7 +1,7 @@
 // Cross-validation splits: stratified k-fold over labels and k-fold over
 // groups (all annotations of a scene stay on one side). Deterministic on
 // every platform: std::mt19937_64 seeded with `seed` and our own
-// Fisher-Yates (common/data/random.h), never std::shuffle.
+// Fisher-Yates (common/data/sim_llm/random.h), never std::shuffle.
 #pragma once
 
 #include <cstdint>
@@ -44,5 +44,7 @@ std::vector<int> AnnotationsOfScenes(const Dataset& dataset, std::span<const int
 
 // Scene index of each annotation, for GroupKFold over a dataset's annotations.
 std::vector<int> SceneGroups(const Dataset& dataset);
+// The same for the listed annotations (indices into dataset.annotations).
+std::vector<int> SceneGroups(const Dataset& dataset, std::span<const int> annotations);
 
 }  // namespace grace::data

@@ -4,18 +4,15 @@
 // SYNTHETIC: nothing here was collected from people. Every file the twin
 // writes carries synthetic = true and a manifest saying so.
 //
-// Model, in short (details beside the constants in twin.cc):
+// Model, in short (details beside the constants in twin_constants.h and
+// sim_llm/consensus.cc):
 // - Scenes: resampled real MANNERS-DB scenes (distances jittered by a common
 //   factor so the order of the closest humans is kept) or drawn by a
 //   generator that follows how MANNERS-DB scenes were made. Each scene gets a
 //   robot; by default 1,000 scenes per robot.
-// - Every scene has seven category readings c_k in [-1, 1] (SceneReadings),
-//   one per explanation category, computed from its features and robot
-//   (people close -> robot_proximity < 0, sofa/music -> human_state < 0,
-//   children/animals near -> safety < 0, ...).
-// - Consensus (ConsensusScore) = per-action offset + gain * sum_k
-//   sensitivity[action][k] * c_k, clamped to [1, 5]; offsets and gains were
-//   fitted so per-action mean/std match real MANNERS-DB.
+// - Every scene has seven category readings c_k in [-1, 1] and a consensus
+//   score per action (SceneReadings, ConsensusScore: sim_llm/consensus.h,
+//   shared with the simulated LLM).
 // - Annotators have attention weights over the seven categories. Their score
 //   departs from the consensus by gain * sum_k (w_k - mean w_k) *
 //   sensitivity[a][k] * c_k (plus a personal bias and noise), rounded to
@@ -49,6 +46,7 @@
 #include "common/core/explanation.h"
 #include "common/core/schema.h"
 #include "common/data/dataset.h"
+#include "common/data/sim_llm/consensus.h"
 
 namespace grace::data {
 
@@ -65,15 +63,6 @@ struct TwinOptions {
   SceneSource scene_source = SceneSource::kResampleReal;
   double label_noise = 0.05;  // probability a stored label is wrong
 };
-
-// Category readings c_k in [-1, 1], Categories() order; + = the positive
-// pole (available, safe, facing, big, capable, far, empty).
-core::Labels SceneReadings(const core::Scene& scene);
-
-// The scene's consensus appropriateness of an action in [1, 5] (not
-// rounded): a deterministic function of features, robot and action, usable
-// at serving time on any raw (not normalised) scene.
-double ConsensusScore(const core::Scene& scene, core::Action action);
 
 // ---- Disagreement model ----------------------------------------------------
 
@@ -98,6 +87,8 @@ int DisagreementSlot(core::Action action);
 // part - scene part)), each part sum_j coef_j * (f_j - mean f_j); see
 // twin.cc. Deterministic in features and action.
 double DisagreementLevel(const core::Scene& scene, core::Action action);
+// The same from the scene's DisagreementFeatures.
+double DisagreementLevel(const DisagreementFeatureVector& features, core::Action action);
 // Mean of DisagreementLevel over the nine actions: the scene's
 // feature-derived disagreement score.
 double SceneDisagreement(const core::Scene& scene);

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
-#include "common/data/llm_results.h"
+#include "common/data/llm_results/llm_results.h"
 #include "common/llm/backend.h"
 
 namespace grace::llm {

@@ -1,7 +1,7 @@
-// sim: the twin's simulated LLM (common/data/sim_llm.h). SYNTHETIC: every
+// sim: the twin's simulated LLM (common/data/sim_llm/sim_llm.h). SYNTHETIC: every
 // response carries simulated = true. Explanations are labelled by the
 // deterministic keyword labeller (labeller.h).
-#include "common/data/sim_llm.h"
+#include "common/data/sim_llm/sim_llm.h"
 #include "common/llm/backend.h"
 
 namespace grace::llm {

@@ -1,7 +1,8 @@
-# Two libraries with separate owners:
-#   grace_ml  (gate.cmake): k-means++, weak labels, classification metrics,
-#             gate model families, nested cross-validation.
-#   grace_nn  (nn.cmake): Eigen networks, Adam, losses, regression metrics,
-#             the GRACE autoencoder and the score baselines.
-include(${CMAKE_CURRENT_SOURCE_DIR}/gate.cmake OPTIONAL)
-include(${CMAKE_CURRENT_SOURCE_DIR}/nn.cmake OPTIONAL)
+# The model libraries the services serve, one per folder:
+#   gate/  grace_ml_gate  the gate's classifier families (liblinear, libsvm,
+#                         xgboost, own KNN / MLP): fit, predict, the artifact
+#   nn/    grace_ml_nn    Eigen networks, Adam, the training loop, the GRACE
+#                         model and its artifact
+# Neither links common/data: training from a dataset is common/eval.
+add_subdirectory(gate)
+add_subdirectory(nn)

@@ -59,7 +59,7 @@ void AddScores(const Eigen::MatrixXf& scores, int row, const std::vector<core::A
   for (size_t s = 0; s < actions.size(); ++s) {
     auto* score = out->Add();
     score->set_action(api::ActionToProto(actions[s]));
-    score->set_score(std::clamp(static_cast<double>(scores(row, static_cast<int>(s))), 1.0, 5.0));
+    score->set_score(static_cast<double>(scores(row, static_cast<int>(s))));  // clamped by the model
   }
 }
 
@@ -105,25 +105,24 @@ Status ReadSlotScores(const google::protobuf::RepeatedPtrField<grace::v1::Action
   actions->assign(slots, core::Action::kUnspecified);
   for (int j = 0; j < scores.size(); ++j) {
     const std::string where = field + "[" + std::to_string(j) + "]";
-    auto action = api::ActionFromProto(scores[j].action(), where + ".action");
-    if (!action.ok()) return action.status();
-    const auto slot = AnySlot(kind, *action);
+    GRACE_ASSIGN_OR_RETURN(const core::Action action, api::ActionFromProto(scores[j].action(), where + ".action"));
+    const auto slot = AnySlot(kind, action);
     if (!slot) {
-      return InvalidArgument(where + ".action is " + ActionName(*action) + ", not an action of this " +
+      return InvalidArgument(where + ".action is " + ActionName(action) + ", not an action of this " +
                              KindName(kind) + " model");
     }
     if (given_at[*slot] >= 0) {
       const std::string first = field + "[" + std::to_string(given_at[*slot]) + "]";
-      if ((*actions)[*slot] == *action) {
-        return InvalidArgument(where + ".action " + ActionName(*action) + " is given twice (also at " + first + ")");
+      if ((*actions)[*slot] == action) {
+        return InvalidArgument(where + ".action " + ActionName(action) + " is given twice (also at " + first + ")");
       }
-      return InvalidArgument(where + ".action " + ActionName(*action) + " and " + first + ".action " +
+      return InvalidArgument(where + ".action " + ActionName(action) + " and " + first + ".action " +
                              ActionName((*actions)[*slot]) + " fill the same " + KindName(kind) +
                              " slot; give the one the scene has");
     }
     GRACE_RETURN_IF_ERROR(core::ValidateScore(scores[j].score(), where + ".score"));
     given_at[*slot] = j;
-    (*actions)[*slot] = *action;
+    (*actions)[*slot] = action;
     (*out)(row, *slot) = static_cast<float>(scores[j].score());
   }
   for (int s = 0; s < slots; ++s) {
@@ -133,26 +132,6 @@ Status ReadSlotScores(const google::protobuf::RepeatedPtrField<grace::v1::Action
     }
   }
   return Status::Ok();
-}
-
-// The model one row at a time. Its batched matrix products round a row
-// differently depending on where it sits in the batch (the FMA kernels'
-// remainder rows), and a scene must get the same scores whether it comes
-// alone, in an AssessBatch or grouped from a stream. Serving batches are
-// small (only uncertain scenes with an explanation are corrected).
-template <typename RunRow>
-ml::GraceModel::Output RowByRow(int n, RunRow run_row) {
-  ml::GraceModel::Output out;
-  for (int i = 0; i < n; ++i) {
-    const ml::GraceModel::Output row = run_row(i);
-    if (i == 0) {
-      out.scores.resize(n, row.scores.cols());
-      out.explanations.resize(row.explanations.rows() == 1 ? n : 0, row.explanations.cols());
-    }
-    out.scores.row(i) = row.scores.row(0);
-    if (out.explanations.rows() == n) out.explanations.row(i) = row.explanations.row(0);
-  }
-  return out;
 }
 
 Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest& request,
@@ -173,14 +152,13 @@ Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest
                              ".explanation has free text only; the autoencoder takes labels (label the text "
                              "with grace.v1.LlmService/LabelExplanation first)");
     }
-    auto parsed = api::LabelsFromProto(explanation.labels(), where + ".explanation.labels");
-    if (!parsed.ok()) return parsed.status();
-    for (int c = 0; c < core::kCategoryCount; ++c) labels(i, c) = static_cast<float>((*parsed)[c]);
+    GRACE_ASSIGN_OR_RETURN(const core::Labels parsed,
+                           api::LabelsFromProto(explanation.labels(), where + ".explanation.labels"));
+    for (int c = 0; c < core::kCategoryCount; ++c) labels(i, c) = static_cast<float>(parsed[c]);
   }
   response->set_model_id(model.model_id());
   if (n == 0) return Status::Ok();
-  const ml::GraceModel::Output out =
-      RowByRow(n, [&](int i) { return model.Correct(scores.row(i), labels.row(i)); });
+  const ml::GraceModel::Output out = model.CorrectScenes(scores, labels);
   if (out.scores.rows() != n) return Internal("autoencoder returned no output for " + std::to_string(n) + " rows");
   response->mutable_items()->Reserve(n);
   for (int i = 0; i < n; ++i) {
@@ -212,7 +190,7 @@ Status ExplainBatch(const ml::GraceModel& model, const grace::v1::ExplainRequest
   }
   response->set_model_id(model.model_id());
   if (n == 0) return Status::Ok();
-  const ml::GraceModel::Output out = RowByRow(n, [&](int i) { return model.Explain(scores.row(i)); });
+  const ml::GraceModel::Output out = model.ExplainScenes(scores);
   if (out.scores.rows() != n || out.explanations.rows() != n) {
     return Internal("autoencoder returned no output for " + std::to_string(n) + " rows");
   }

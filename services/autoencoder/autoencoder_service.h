@@ -13,7 +13,7 @@
 
 #include "common/core/schema.h"
 #include "common/core/status.h"
-#include "common/ml/grace_model.h"
+#include "common/ml/nn/grace_model.h"
 #include "common/rpc/metrics.h"
 #include "common/rpc/reloadable.h"
 #include "grace/v1/autoencoder.grpc.pb.h"

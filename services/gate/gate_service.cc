@@ -1,6 +1,7 @@
 #include "services/gate/gate_service.h"
 
-#include <Eigen/Dense>
+#include <string>
+#include <vector>
 
 #include "common/api/convert.h"
 #include "common/rpc/channel.h"
@@ -18,28 +19,23 @@ grpc::Status NotLoaded() {
 Status ClassifyScenes(const ml::GatePredictor& model, const grace::v1::ClassifyRequest& request,
                       grace::v1::ClassifyResponse* response) {
   const int n = request.scenes_size();
-  const core::DatasetKind kind = model.kind();
-  const int cols = core::ModelFeatureCount(kind);
-  const bool needs_robot = kind == core::DatasetKind::kMannersDbPlus;
-  Eigen::MatrixXd x(n, cols);
+  const bool needs_robot = model.kind() == core::DatasetKind::kMannersDbPlus;
+  std::vector<core::Scene> scenes;
+  scenes.reserve(n);
   for (int i = 0; i < n; ++i) {
     const std::string field = "scenes[" + std::to_string(i) + "]";
-    auto scene = api::SceneFromProto(request.scenes(i), field);
-    if (!scene.ok()) return scene.status();
-    if (needs_robot && scene->robot == core::Robot::kUnspecified) {
+    GRACE_ASSIGN_OR_RETURN(core::Scene scene, api::SceneFromProto(request.scenes(i), field));
+    if (needs_robot && scene.robot == core::Robot::kUnspecified) {
       return InvalidArgument(field + ".robot is ROBOT_UNSPECIFIED; this gate model (" + model.model_id() +
                              ", MANNERS-DB+) needs the acting robot (ROBOT_PEPPER, ROBOT_NAO or ROBOT_PR2)");
     }
-    for (int c = 0; c < core::kSceneFeatureCount; ++c) x(i, c) = scene->features[c];
-    if (needs_robot) {
-      for (int r = 0; r < core::kRobotCount; ++r) {
-        x(i, core::kSceneFeatureCount + r) = scene->robot == core::Robots()[r] ? 1.0 : 0.0;
-      }
-    }
+    scenes.push_back(std::move(scene));
   }
   response->set_model_id(model.model_id());
   if (n == 0) return Status::Ok();
-  const std::vector<double> p = model.PredictUncertainProbability(x);
+  // The encoding training used (core::ModelFeatures): a MANNERS-DB gate
+  // reads the 29 features and ignores the robot.
+  const std::vector<double> p = model.PredictUncertainProbability(ml::ModelFeatureMatrix(scenes, model.kind()));
   if (static_cast<int>(p.size()) != n) {
     return Internal("gate model returned " + std::to_string(p.size()) + " probabilities for " + std::to_string(n) +
                     " scenes");

@@ -11,7 +11,7 @@
 #include <string>
 
 #include "common/core/status.h"
-#include "common/ml/gate_artifact.h"
+#include "common/ml/gate/gate_artifact.h"
 #include "common/rpc/arena_allocator.h"
 #include "common/rpc/metrics.h"
 #include "common/rpc/reloadable.h"

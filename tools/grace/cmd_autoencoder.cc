@@ -4,7 +4,6 @@
 //   grace train ae     train one corrector and write its artifact
 //   grace explain      most likely explanations for human scores (Figure 3)
 #include <chrono>
-#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -17,16 +16,16 @@
 #include <nlohmann/json.hpp>
 
 #include "common/core/explanation.h"
-#include "common/data/llm_results.h"
 #include "common/data/own_format.h"
-#include "common/data/sim_llm.h"
-#include "common/ml/grace_model.h"
-#include "common/ml/nn/score_eval.h"
+#include "common/eval/approaches.h"
+#include "common/eval/corrector_training.h"
+#include "common/eval/llm_eval.h"
+#include "common/eval/llm_scores.h"
+#include "common/eval/score_cv.h"
+#include "common/eval/weak_labels.h"
+#include "common/ml/nn/grace_model.h"
 #include "tools/grace/command.h"
 #include "tools/grace/progress.h"
-#ifdef GRACE_NN_HAVE_WEAK_LABELS
-#include "common/ml/weak_labels.h"
-#endif
 
 namespace grace::cli {
 namespace {
@@ -48,61 +47,9 @@ Status WriteJson(const nlohmann::json& j, const std::string& path) {
   return out ? Status::Ok() : Unavailable("writing '" + path + "' failed");
 }
 
-// LLM sources named on the command line: result files, presets ("all" = every
-// preset). With none given: the real result files beside a real MANNERS-DB
-// file, or every preset for a synthetic dataset.
-struct LlmSource {
-  std::string results;  // CSV path, or
-  std::string preset;
-};
-
-std::vector<LlmSource> ResolveLlmSources(const data::Dataset& ds, const std::string& data_path,
-                                         const std::vector<std::string>& results,
-                                         const std::vector<std::string>& presets, bool defaults) {
-  std::vector<LlmSource> out;
-  for (const auto& r : results) out.push_back({r, ""});
-  for (const auto& p : presets) {
-    if (p == "all") {
-      for (const auto& q : data::SimLlmPresets()) out.push_back({"", std::string(q.name)});
-    } else {
-      out.push_back({"", p});
-    }
-  }
-  if (out.empty() && defaults) {
-    if (ds.synthetic) {
-      for (const auto& q : data::SimLlmPresets()) out.push_back({"", std::string(q.name)});
-    } else {
-      const auto dir = std::filesystem::path(data_path).parent_path();
-      for (const char* f : {"manners_db_t5_results.csv", "manners_db_davinci_results.csv"})
-        if (std::filesystem::exists(dir / f)) out.push_back({(dir / f).string(), ""});
-    }
-  }
-  return out;
-}
-
-std::string ResultsName(const std::string& path) {
-  const std::string f = std::filesystem::path(path).filename().string();
-  if (f.find("t5") != std::string::npos) return "flan-t5-xxl (real outputs)";
-  if (f.find("davinci") != std::string::npos) return "text-davinci-003 (real outputs)";
-  return f;
-}
-
-StatusOr<ml::LlmScores> LoadLlm(const data::Dataset& ds, const LlmSource& src, bool renormalize = true) {
-  if (!src.preset.empty()) return ml::LlmScoresFromPreset(ds, src.preset);
-  auto rows = data::ReadLlmResultsCsv(src.results);
-  if (!rows.ok()) return rows.status();
-  return ml::LlmScoresFromResults(ds, *rows, ResultsName(src.results), renormalize);
-}
-
 StatusOr<std::vector<int>> WeakLabelsOf(const data::Dataset& ds) {
-#ifdef GRACE_NN_HAVE_WEAK_LABELS
-  auto w = ml::ComputeWeakLabels(ds, 10, 0);
-  if (!w.ok()) return w.status();
-  return w->label;
-#else
-  (void)ds;
-  return FailedPrecondition("weak labels need grace_ml (common/ml/weak_labels.h)");
-#endif
+  GRACE_ASSIGN_OR_RETURN(const eval::WeakLabels w, eval::ComputeWeakLabels(ds, 10, 0));
+  return w.label;
 }
 
 // ---- eval llm -----------------------------------------------------------------
@@ -116,7 +63,7 @@ struct EvalLlmArgs {
 int RunEvalLlm(const EvalLlmArgs& a) {
   auto ds = data::ReadDataset(a.data);
   if (!ds.ok()) return FailWith("eval llm", ds.status());
-  const auto sources = ResolveLlmSources(*ds, a.data, a.results, a.presets, true);
+  const auto sources = eval::ResolveLlmSources(*ds, a.data, a.results, a.presets, true);
   if (sources.empty())
     return FailWith("eval llm", InvalidArgument("no LLM outputs: give --llm-results CSV or --llm PRESET"));
   auto weak = WeakLabelsOf(*ds);
@@ -126,15 +73,15 @@ int RunEvalLlm(const EvalLlmArgs& a) {
   std::cout << "  RMSE ± std over 5 scene-grouped folds; PCC, CCC over all (annotation, action) pairs\n\n";
   nlohmann::json out = {{"data", ds->source}, {"synthetic", ds->synthetic}, {"llms", nlohmann::json::array()}};
   for (const auto& src : sources) {
-    auto llm = LoadLlm(*ds, src, true);
+    auto llm = eval::LoadLlmScores(*ds, src, true);
     if (!llm.ok()) return FailWith("eval llm", llm.status());
-    std::optional<ml::LlmScores> raw;
+    std::optional<eval::LlmScores> raw;
     if (!src.results.empty()) {
-      auto r = LoadLlm(*ds, src, false);
+      auto r = eval::LoadLlmScores(*ds, src, false);
       if (!r.ok()) return FailWith("eval llm", r.status());
       raw = std::move(*r);
     }
-    const auto ev = ml::EvaluateLlm(*ds, *llm, *weak, raw ? &*raw : nullptr, a.seed);
+    const auto ev = eval::EvaluateLlm(*ds, *llm, *weak, raw ? &*raw : nullptr, a.seed);
     std::cout << fmt::format("{}{}\n", ev.llm, ev.synthetic ? "  [SYNTHETIC]" : "");
     std::cout << fmt::format("  {:<10} {:>6} {:>7} {:>16} {:>7} {:>7}\n", "subset", "scenes", "pairs", "RMSE", "PCC", "CCC");
     for (const auto& r : ev.rows)
@@ -164,22 +111,23 @@ struct EvalScoresArgs {
   int max_epochs = 200, inner_rounds = 1, threads = 1, outer = 5, inner = 5;
 };
 
-struct Job {
-  ml::Approach approach;
+// One row of Table III: an approach, with the LLM whose scores it corrects.
+struct TableRow {
+  eval::Approach approach;
   int llm = -1;  // index into llms, -1 for feature models
 };
 
-void PrintResult(const ml::ApproachResult& r) {
-  std::cout << fmt::format("  {:<11} {:>6} {:>7} {:>8.4f} ± {:.4f} {:>7.4f} {:>7.4f}\n", ml::ApproachName(r.approach),
+void PrintResult(const eval::ApproachResult& r) {
+  std::cout << fmt::format("  {:<11} {:>6} {:>7} {:>8.4f} ± {:.4f} {:>7.4f} {:>7.4f}\n", eval::ApproachName(r.approach),
                            r.scenes, r.annotations, r.scores.rmse, r.scores.rmse_std, r.scores.pcc, r.scores.ccc);
 }
 
 int RunEvalScores(const EvalScoresArgs& a) {
   auto ds = data::ReadDataset(a.data);
   if (!ds.ok()) return FailWith("eval scores", ds.status());
-  auto grid = ml::NamedGrid(a.grid);
+  auto grid = eval::NamedGrid(a.grid);
   if (!grid.ok()) return FailWith("eval scores", grid.status());
-  ml::EvalOptions opt;
+  eval::EvalOptions opt;
   opt.seed = a.seed;
   opt.grid = *grid;
   opt.grid_name = a.grid;
@@ -187,65 +135,65 @@ int RunEvalScores(const EvalScoresArgs& a) {
   opt.outer_folds = a.outer;
   opt.inner_folds = a.inner;
   opt.train.max_epochs = a.max_epochs;
-  const auto sources = ResolveLlmSources(*ds, a.data, a.results, a.presets, true);
-  std::vector<ml::LlmScores> llms;
+  const auto sources = eval::ResolveLlmSources(*ds, a.data, a.results, a.presets, true);
+  std::vector<eval::LlmScores> llms;
   for (const auto& src : sources) {
-    auto l = LoadLlm(*ds, src);
+    auto l = eval::LoadLlmScores(*ds, src);
     if (!l.ok()) return FailWith("eval scores", l.status());
     llms.push_back(std::move(*l));
   }
   if (!a.export_folds.empty()) {
     if (llms.empty()) return FailWith("eval scores", InvalidArgument("--export-folds needs an LLM"));
-    Status st = ml::ExportFolds(*ds, llms[0], opt, a.export_folds);
+    Status st = eval::ExportFolds(*ds, llms[0], opt, a.export_folds);
     if (!st.ok()) return FailWith("eval scores", st);
     std::cerr << "wrote folds of " << llms[0].name << " to " << a.export_folds << "\n";
   }
   bool has_explanations = false;
   for (const auto& ann : ds->annotations) has_explanations |= ann.explanation.has_value();
-  std::vector<ml::Approach> wanted;
+  std::vector<eval::Approach> wanted;
   if (a.approaches.empty()) {
-    wanted = {ml::Approach::kTrainMean, ml::Approach::kMlp, ml::Approach::kRawLlm, ml::Approach::kAe,
-              ml::Approach::kVae,       ml::Approach::kDae};
+    wanted = {eval::Approach::kTrainMean, eval::Approach::kMlp, eval::Approach::kRawLlm, eval::Approach::kAe,
+              eval::Approach::kVae,       eval::Approach::kDae};
     if (has_explanations) {
-      wanted.push_back(ml::Approach::kGrace);
-      wanted.push_back(ml::Approach::kGraceN);
+      wanted.push_back(eval::Approach::kGrace);
+      wanted.push_back(eval::Approach::kGraceN);
     }
   } else {
     std::stringstream in(a.approaches);
     std::string item;
     while (std::getline(in, item, ',')) {
-      auto ap = ml::ParseApproach(item);
+      auto ap = eval::ParseApproach(item);
       if (!ap.ok()) return FailWith("eval scores", ap.status());
-      if (ml::NeedsExplanations(*ap) && !has_explanations)
+      if (eval::NeedsExplanations(*ap) && !has_explanations)
         return FailWith("eval scores", FailedPrecondition(item + " needs explanation labels; " + a.data + " has none"));
       wanted.push_back(*ap);
     }
   }
-  std::vector<Job> jobs;
+  std::vector<TableRow> rows;
   for (auto ap : wanted) {
-    if (!ml::UsesLlm(ap)) {
-      jobs.push_back({ap, -1});
+    if (!eval::UsesLlm(ap)) {
+      rows.push_back({ap, -1});
     } else {
-      for (size_t l = 0; l < llms.size(); ++l) jobs.push_back({ap, static_cast<int>(l)});
+      for (size_t l = 0; l < llms.size(); ++l) rows.push_back({ap, static_cast<int>(l)});
     }
   }
   int64_t total = 0;
-  for (const auto& j : jobs) total += j.approach == ml::Approach::kRawLlm || j.approach == ml::Approach::kTrainMean ? 0 : opt.outer_folds;
+  for (const auto& j : rows) total += j.approach == eval::Approach::kRawLlm || j.approach == eval::Approach::kTrainMean ? 0 : opt.outer_folds;
   Progress progress("eval scores (models trained)", total);
   opt.on_model = [&](const std::string& what) {
     if (what.rfind("llm ", 0) != 0 && what.rfind("train-mean ", 0) != 0) progress.Add(1);
   };
-  std::vector<ml::ApproachJob> tasks;
-  for (const auto& j : jobs) tasks.push_back({j.approach, j.llm >= 0 ? &llms[j.llm] : nullptr});
+  std::vector<eval::ApproachJob> tasks;
+  for (const auto& j : rows) tasks.push_back({j.approach, j.llm >= 0 ? &llms[j.llm] : nullptr});
   const auto start = std::chrono::steady_clock::now();
   // One task per (approach, outer fold) on the pool; same results as one by one.
-  std::vector<StatusOr<ml::ApproachResult>> results = ml::EvaluateApproaches(*ds, tasks, opt, a.threads);
+  std::vector<StatusOr<eval::ApproachResult>> results = eval::EvaluateApproaches(*ds, tasks, opt, a.threads);
   progress.Finish();
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   nlohmann::json out = {{"data", ds->source},
                         {"synthetic", ds->synthetic},
-                        {"protocol", ml::ProtocolJson(opt)},
+                        {"protocol", eval::ProtocolJson(opt)},
                         {"feature_models", nlohmann::json::array()},
                         {"correctors", nlohmann::json::array()},
                         {"seconds", secs}};
@@ -253,16 +201,16 @@ int RunEvalScores(const EvalScoresArgs& a) {
             << " CV grouped by scene. Data: " << DataLabel(*ds) << "\n";
   std::cout << fmt::format("  {:<11} {:>6} {:>7} {:>16} {:>7} {:>7}\n", "approach", "scenes", "annots", "RMSE", "PCC", "CCC");
   std::cout << "Left: from scene features\n";
-  for (size_t i = 0; i < jobs.size(); ++i) {
-    if (jobs[i].llm >= 0) continue;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    if (rows[i].llm >= 0) continue;
     if (!results[i].ok()) return FailWith("eval scores", results[i].status());
     PrintResult(results[i].value());
     out["feature_models"].push_back(results[i].value().ToJson());
   }
   for (size_t l = 0; l < llms.size(); ++l) {
     std::cout << "Right: correcting " << llms[l].name << (llms[l].synthetic || ds->synthetic ? "  [SYNTHETIC]" : "") << "\n";
-    for (size_t i = 0; i < jobs.size(); ++i) {
-      if (jobs[i].llm != static_cast<int>(l)) continue;
+    for (size_t i = 0; i < rows.size(); ++i) {
+      if (rows[i].llm != static_cast<int>(l)) continue;
       if (!results[i].ok()) return FailWith("eval scores", results[i].status());
       PrintResult(results[i].value());
       out["correctors"].push_back(results[i].value().ToJson());
@@ -289,11 +237,11 @@ int RunTrainAe(const TrainAeArgs& a) {
   if (!ds.ok()) return FailWith("train ae", ds.status());
   if (a.results.empty() == a.preset.empty())
     return FailWith("train ae", InvalidArgument("give exactly one of --llm PRESET or --llm-results CSV"));
-  auto llm = LoadLlm(*ds, LlmSource{a.results, a.preset});
+  auto llm = eval::LoadLlmScores(*ds, eval::LlmSource{a.results, a.preset});
   if (!llm.ok()) return FailWith("train ae", llm.status());
-  auto approach = ml::ParseApproach(a.variant);
+  auto approach = eval::ParseApproach(a.variant);
   if (!approach.ok()) return FailWith("train ae", approach.status());
-  ml::TrainAeOptions opt;
+  eval::TrainAeOptions opt;
   opt.approach = *approach;
   opt.seed = a.seed;
   opt.train.max_epochs = a.max_epochs;
@@ -304,7 +252,7 @@ int RunTrainAe(const TrainAeArgs& a) {
     last_val = val;
   };
   const auto start = std::chrono::steady_clock::now();
-  auto model = ml::TrainCorrector(*ds, *llm, opt);
+  auto model = eval::TrainCorrector(*ds, *llm, opt);
   progress.Finish();
   if (!model.ok()) return FailWith("train ae", model.status());
   Status st = (*model)->Save(a.out);
@@ -417,7 +365,7 @@ void Register(CLI::App& root) {
   sc->add_option("--threads", s->threads, "Models trained in parallel (one task per approach and outer fold)")->default_val(1);
   sc->add_option("--json", s->json_out, "Also write the tables as JSON");
   sc->add_option("--export-folds", s->export_folds,
-                 "Write the first LLM's samples with their folds (CSV) for tests/common/ml/torch_reference.py");
+                 "Write the first LLM's samples with their folds (CSV) for tests/common/eval/torch_reference.py");
   sc->callback([s] { ExitCode() = RunEvalScores(*s); });
 
   CLI::App* train = GetOrAddSubcommand(root, "train", "Train models and write their artifacts");

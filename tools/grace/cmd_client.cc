@@ -21,7 +21,7 @@
 #include "common/api/convert.h"
 #include "common/core/explanation.h"
 #include "common/core/schema.h"
-#include "common/data/csv.h"
+#include "common/data/csv/csv.h"
 #include "common/rpc/channel.h"
 #include "common/rpc/grpc_status.h"
 #include "common/rpc/health.h"

@@ -20,10 +20,10 @@
 #include <nlohmann/json.hpp>
 
 #include "common/data/calibration.h"
-#include "common/data/csv.h"
+#include "common/data/csv/csv.h"
 #include "common/data/mannersdb.h"
 #include "common/data/own_format.h"
-#include "common/data/sim_llm.h"
+#include "common/data/sim_llm/sim_llm.h"
 #include "common/data/stats.h"
 #include "common/data/twin.h"
 #include "tools/grace/command.h"

@@ -14,10 +14,11 @@
 #include <nlohmann/json.hpp>
 
 #include "common/data/own_format.h"
-#include "common/ml/gate_artifact.h"
-#include "common/ml/gate_search.h"
-#include "common/ml/nested_cv.h"
-#include "common/ml/weak_labels.h"
+#include "common/eval/gate_search.h"
+#include "common/eval/gate_training.h"
+#include "common/eval/nested_cv.h"
+#include "common/eval/weak_labels.h"
+#include "common/ml/gate/gate_artifact.h"
 #include "tools/grace/command.h"
 #include "tools/grace/progress.h"
 
@@ -44,7 +45,7 @@ std::string DatasetLabel(const data::Dataset& ds) {
                      ds.synthetic ? "SYNTHETIC twin, " : "real, ", ds.scenes.size(), ds.annotations.size());
 }
 
-nlohmann::json WeakLabelsJson(const ml::WeakLabels& w) {
+nlohmann::json WeakLabelsJson(const eval::WeakLabels& w) {
   nlohmann::json clusters = nlohmann::json::array();
   for (int c = 0; c < 2; ++c) {
     clusters.push_back({{"label", c == 0 ? "certain" : "uncertain"},
@@ -55,7 +56,7 @@ nlohmann::json WeakLabelsJson(const ml::WeakLabels& w) {
   }
   return {{"clusters", clusters},
           {"inertia", w.inertia},
-          {"log_variance_epsilon", ml::kLogVarianceEpsilon},
+          {"log_variance_epsilon", eval::kLogVarianceEpsilon},
           {"std_kind", "population (ddof=0) over the cluster's scenes"}};
 }
 
@@ -75,20 +76,20 @@ int RunTrain(const TrainArgs& a) {
   StatusOr<ml::GateSpec> spec = ml::ParseGateSpec(a.model);
   if (!spec.ok()) return Fail("train gate", spec.status());
   if (a.oversample) spec->oversample = true;
-  ml::TrainGateOptions opt;
+  eval::TrainGateOptions opt;
   opt.seed = a.seed;
   opt.run_nested_cv = !a.no_cv;
   opt.cv.candidates = a.candidates;
   opt.cv.threads = a.threads;
-  ml::NestedCvOptions count_opt = opt.cv;
+  eval::NestedCvOptions count_opt = opt.cv;
   const int64_t search_fits =
-      static_cast<int64_t>(a.candidates > 0 ? a.candidates : ml::DefaultCandidateCount(spec->family)) *
+      static_cast<int64_t>(a.candidates > 0 ? a.candidates : eval::DefaultCandidateCount(spec->family)) *
       opt.cv.inner_folds;
-  const int64_t total = (opt.run_nested_cv ? ml::NestedCvFitCount(*spec, count_opt) : 0) + search_fits;
+  const int64_t total = (opt.run_nested_cv ? eval::NestedCvFitCount(*spec, count_opt) : 0) + search_fits;
   Progress progress("train gate " + spec->name(), total);
   opt.cv.on_fits_done = [&](int64_t n) { progress.Add(n); };
   const auto start = std::chrono::steady_clock::now();
-  StatusOr<nlohmann::json> artifact = ml::TrainGateArtifact(*ds, *spec, opt);
+  StatusOr<nlohmann::json> artifact = eval::TrainGateArtifact(*ds, *spec, opt);
   progress.Finish();
   if (!artifact.ok()) return Fail("train gate", artifact.status());
   (*artifact)["dataset"]["source"] = a.data;
@@ -119,7 +120,7 @@ struct EvalArgs {
   int candidates = 0, threads = 2, outer = 5, inner = 5;
 };
 
-std::string Cell(const ml::MeanStd& m) { return fmt::format("{:.3f} ± {:.3f}", m.mean, m.std); }
+std::string Cell(const eval::MeanStd& m) { return fmt::format("{:.3f} ± {:.3f}", m.mean, m.std); }
 
 std::string DisplayName(const ml::GateSpec& s) {
   static const std::map<ml::GateFamily, std::string> kNames = {
@@ -142,27 +143,27 @@ int RunEval(const EvalArgs& a) {
       specs.push_back(*s);
     }
   }
-  StatusOr<ml::WeakLabels> weak = ml::ComputeWeakLabels(*ds, 10, a.seed);
+  StatusOr<eval::WeakLabels> weak = eval::ComputeWeakLabels(*ds, 10, a.seed);
   if (!weak.ok()) return Fail("eval gate", weak.status());
-  const Eigen::MatrixXd x = ml::SceneFeatureMatrix(*ds);
-  ml::NestedCvOptions opt;
+  const Eigen::MatrixXd x = eval::SceneFeatureMatrix(*ds);
+  eval::NestedCvOptions opt;
   opt.outer_folds = a.outer;
   opt.inner_folds = a.inner;
   opt.candidates = a.candidates;
   opt.seed = a.seed;
   opt.threads = a.threads;
   int64_t total = 0;
-  for (const ml::GateSpec& s : specs) total += ml::NestedCvFitCount(s, opt);
+  for (const ml::GateSpec& s : specs) total += eval::NestedCvFitCount(s, opt);
 
   std::cerr << fmt::format("Table I on {} ({}): {} models, {}x{} nested CV, {} fits, {} threads\n", a.data,
                            DatasetLabel(*ds), specs.size(), a.outer, a.inner, total, a.threads);
   const auto start = std::chrono::steady_clock::now();
-  std::vector<ml::NestedCvResult> results;
+  std::vector<eval::NestedCvResult> results;
   {
     Progress progress("eval gate", total);
     opt.on_fits_done = [&](int64_t n) { progress.Add(n); };
     for (const ml::GateSpec& s : specs) {
-      StatusOr<ml::NestedCvResult> r = ml::RunNestedCv(s, x, weak->label, opt);
+      StatusOr<eval::NestedCvResult> r = eval::RunNestedCv(s, x, weak->label, opt);
       if (!r.ok()) return Fail("eval gate", r.status().WithContext(s.name()));
       results.push_back(std::move(*r));
     }
@@ -178,8 +179,8 @@ int RunEval(const EvalArgs& a) {
                            a.outer, a.inner, a.seed);
   std::cout << fmt::format("{:<10} {:>15} {:>15} {:>17} {:>6} {:>8}\n", "model", "balanced acc", "macro F1",
                            "macro precision", "cand.", "time s");
-  for (const ml::NestedCvResult& r : results) {
-    const int cand = a.candidates > 0 ? a.candidates : ml::DefaultCandidateCount(r.spec.family);
+  for (const eval::NestedCvResult& r : results) {
+    const int cand = a.candidates > 0 ? a.candidates : eval::DefaultCandidateCount(r.spec.family);
     std::cout << fmt::format("{:<10} {:>15} {:>15} {:>17} {:>6} {:>8.1f}\n", DisplayName(r.spec),
                              Cell(r.balanced_accuracy), Cell(r.f1_macro), Cell(r.precision_macro), cand, r.seconds);
   }
@@ -196,10 +197,10 @@ int RunEval(const EvalArgs& a) {
     // Top level: one key per model name (lr, rf, svm, ...), plus "weak_labels",
     // "dataset" and "settings".
     nlohmann::json j;
-    for (const ml::NestedCvResult& r : results) {
-      nlohmann::json m = ml::NestedCvToJson(r, false);
-      m["search_space"] = ml::SearchSpaceDescription(r.spec.family);
-      m["candidates"] = a.candidates > 0 ? a.candidates : ml::DefaultCandidateCount(r.spec.family);
+    for (const eval::NestedCvResult& r : results) {
+      nlohmann::json m = eval::NestedCvToJson(r, false);
+      m["search_space"] = eval::SearchSpaceDescription(r.spec.family);
+      m["candidates"] = a.candidates > 0 ? a.candidates : eval::DefaultCandidateCount(r.spec.family);
       j[r.spec.name()] = std::move(m);
     }
     j["weak_labels"] = WeakLabelsJson(*weak);
@@ -208,7 +209,7 @@ int RunEval(const EvalArgs& a) {
                     {"synthetic", ds->synthetic},
                     {"scenes", ds->scenes.size()},
                     {"annotations", ds->annotations.size()},
-                    {"hash", ml::DatasetHash(*ds)}};
+                    {"hash", eval::DatasetHash(*ds)}};
     j["settings"] = {{"outer_folds", a.outer}, {"inner_folds", a.inner}, {"seed", a.seed},
                      {"threads", a.threads}, {"seconds", secs}};
     std::ofstream out(a.json_out);
@@ -229,7 +230,7 @@ int RunEval(const EvalArgs& a) {
     j["features"] = rows;
     j["labels"] = weak->label;
     j["feature_names"] = ml::ModelFeatureNames(ds->kind);
-    for (const ml::NestedCvResult& r : results) j["models"][r.spec.name()] = ml::NestedCvToJson(r, true);
+    for (const eval::NestedCvResult& r : results) j["models"][r.spec.name()] = eval::NestedCvToJson(r, true);
     std::ofstream out(a.folds_out);
     out << j.dump() << "\n";
     if (!out.good()) return Fail("eval gate", NotFound("cannot write " + a.folds_out));

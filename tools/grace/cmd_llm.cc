@@ -11,7 +11,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "common/data/llm_results.h"
+#include "common/data/llm_results/llm_results.h"
 #include "common/data/own_format.h"
 #include "common/llm/l2_cache.h"
 #include "common/llm/prompt.h"
@@ -73,9 +73,8 @@ struct CacheOptions {
 };
 
 StatusOr<std::unique_ptr<llm::L2Cache>> OpenCache(const std::string& spec) {
-  auto l2 = llm::OpenL2Cache(spec);
-  if (!l2.ok()) return l2.status();
-  if (!*l2) return InvalidArgument("--cache-l2 none has nothing to import into or export from");
+  GRACE_ASSIGN_OR_RETURN(std::unique_ptr<llm::L2Cache> l2, llm::OpenL2Cache(spec));
+  if (!l2) return InvalidArgument("--cache-l2 none has nothing to import into or export from");
   return l2;
 }
 

@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "common/data/csv.h"
+#include "common/data/csv/csv.h"
 #include "common/data/mannersdb.h"
 #include "common/data/twin.h"
 #include "tests/common/data/test_util.h"

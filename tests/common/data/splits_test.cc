@@ -7,7 +7,7 @@
 #include <set>
 
 #include "common/data/mannersdb.h"
-#include "common/data/random.h"
+#include "common/data/sim_llm/random.h"
 #include "tests/common/data/test_util.h"
 
 namespace grace::data {

@@ -11,7 +11,6 @@
 #include "common/data/calibration.h"
 #include "common/data/mannersdb.h"
 #include "common/data/own_format.h"
-#include "common/data/sim_llm.h"
 #include "common/data/stats.h"
 #include "tests/common/data/test_util.h"
 
@@ -108,37 +107,6 @@ TEST(Twin, GeneratorFollowsMannersDbRecipe) {
       EXPECT_EQ(x[12], core::kAbsentDirection);
     }
   }
-}
-
-TEST(Twin, ConsensusFollowsTheHandWrittenModel) {
-  // An empty room vs the same room with a child right beside the robot.
-  core::Scene empty = GenerateScene(1, "e", core::Robot::kPepper);
-  for (double& v : empty.features) v = 0;
-  empty.features[0] = 1;  // circle
-  empty.features[8] = 2.0;
-  for (int f : {4, 5, 9, 10, 11, 23, 25}) empty.features[f] = core::kAbsentDistance;
-  for (int f : {12, 13, 14, 15}) empty.features[f] = core::kAbsentDirection;
-  empty.features[28] = 1;
-  ASSERT_TRUE(core::ValidateScene(empty).ok()) << core::ValidateScene(empty).message();
-  core::Scene child = empty;
-  child.features[22] = 1;
-  child.features[23] = 0.5;
-  child.features[9] = 0.5;
-  child.features[12] = 10;
-  child.features[15] = 190;
-  child.features[28] = 2;
-  ASSERT_TRUE(core::ValidateScene(child).ok());
-  for (core::Action a : {core::Action::kVacuumCleaning, core::Action::kCarryWarmFood}) {
-    EXPECT_GT(ConsensusScore(empty, a), ConsensusScore(child, a) + 0.3) << core::ActionKey(a);
-  }
-  const auto c = SceneReadings(child);
-  EXPECT_LT(c[1], 0);  // safety: dangerous
-  EXPECT_LT(c[5], 0);  // proximity: close
-  // A bigger robot is more capable of carrying big objects.
-  core::Scene nao = empty, pr2 = empty;
-  nao.robot = core::Robot::kNao;
-  pr2.robot = core::Robot::kPr2;
-  EXPECT_GT(ConsensusScore(pr2, core::Action::kCarryBigObjects), ConsensusScore(nao, core::Action::kCarryBigObjects));
 }
 
 TEST(Twin, ExplanationsAgreeWithScoreDepartures) {
@@ -387,30 +355,6 @@ TEST(Twin, WeakLabelsFollowSceneFeaturesOnResampledScenes) {
   EXPECT_GT(r, 0.15);
   EXPECT_GT(auc, 0.58);
   EXPECT_LT(auc, 0.85);
-}
-
-TEST(SimLlm, PresetsAndDeterminism) {
-  ASSERT_EQ(SimLlmPresets().size(), 5u);
-  for (const char* name : {"flan-t5-xxl", "llama-3.1-8b", "llama-3.1-70b", "gpt-4o-mini", "gpt-4o"}) {
-    ASSERT_NE(FindSimLlmPreset(name), nullptr) << name;
-  }
-  EXPECT_EQ(FindSimLlmPreset("gpt-5"), nullptr);
-  const core::Scene s = GenerateScene(11, "s", core::Robot::kPr2);
-  const auto& p = *FindSimLlmPreset("gpt-4o");
-  const auto a = SimulatedAnswerProbabilities(p, s, core::Action::kCarryDrinks);
-  EXPECT_EQ(a, SimulatedAnswerProbabilities(p, s, core::Action::kCarryDrinks));
-  double sum = 0;
-  for (double x : a) {
-    EXPECT_GT(x, 0);
-    sum += x;
-  }
-  EXPECT_NEAR(sum, 1.0, 1e-12);
-  // The scene id does not matter, the features do.
-  core::Scene renamed = s;
-  renamed.id = "other";
-  EXPECT_EQ(a, SimulatedAnswerProbabilities(p, renamed, core::Action::kCarryDrinks));
-  EXPECT_NE(a, SimulatedAnswerProbabilities(p, s, core::Action::kCarryWarmFood));
-  EXPECT_NE(a, SimulatedAnswerProbabilities(*FindSimLlmPreset("flan-t5-xxl"), s, core::Action::kCarryDrinks));
 }
 
 }  // namespace

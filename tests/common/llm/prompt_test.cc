@@ -8,7 +8,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "common/data/llm_results.h"
+#include "common/data/llm_results/llm_results.h"
 #include "common/data/mannersdb.h"
 
 namespace grace::llm {

@@ -5,7 +5,7 @@
 #include <random>
 #include <string>
 
-#include "common/ml/grace_model.h"
+#include "common/ml/nn/grace_model.h"
 #include "common/ml/nn/autoencoder.h"
 #include "common/ml/nn/trainer.h"
 

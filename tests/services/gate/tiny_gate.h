@@ -6,7 +6,8 @@
 
 #include "common/api/convert.h"
 #include "common/data/dataset.h"
-#include "common/ml/gate_artifact.h"
+#include "common/eval/gate_training.h"
+#include "common/ml/gate/gate_artifact.h"
 #include "tests/services/common/loopback.h"
 
 namespace grace::testing {
@@ -37,7 +38,7 @@ inline data::Dataset TinyGateDataset(core::DatasetKind kind, int seed) {
 }
 
 inline std::string WriteTinyGate(const std::string& path, core::DatasetKind kind, int seed) {
-  ml::TrainGateOptions options;
+  eval::TrainGateOptions options;
   options.seed = static_cast<uint64_t>(seed);
   options.run_nested_cv = false;
   options.cv.inner_folds = 2;
@@ -45,7 +46,7 @@ inline std::string WriteTinyGate(const std::string& path, core::DatasetKind kind
   options.cv.candidates = 2;
   options.cv.threads = 1;
   options.kmeans_restarts = 2;
-  auto artifact = ml::TrainGateArtifact(TinyGateDataset(kind, seed), *ml::ParseGateSpec("lr"), options);
+  auto artifact = eval::TrainGateArtifact(TinyGateDataset(kind, seed), *ml::ParseGateSpec("lr"), options);
   if (!artifact.ok()) throw std::runtime_error("training the tiny gate: " + artifact.status().message());
   const std::string tmp = path + ".tmp";
   if (!ml::WriteGateArtifact(*artifact, tmp).ok()) throw std::runtime_error("cannot write " + tmp);

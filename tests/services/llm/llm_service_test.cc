@@ -11,7 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "common/api/convert.h"
-#include "common/data/llm_results.h"
+#include "common/data/llm_results/llm_results.h"
 #include "common/data/mannersdb.h"
 #include "common/data/twin.h"
 #include "common/llm/scorer.h"

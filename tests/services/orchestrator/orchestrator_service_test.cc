@@ -40,7 +40,7 @@ class OrchestratorTest : public ::testing::Test {
     testing::WriteTinyAe(dir_ + "/ae.json", "ae-tiny", 3);
     gate_server_ = std::make_unique<testing::LoopbackServer>(&gate_);
     llm_server_ = std::make_unique<testing::LoopbackServer>(&llm_);
-    ae_ = std::make_unique<ae::AutoencoderService>(dir_ + "/ae.json", nullptr);
+    ae_ = std::make_unique<autoencoder::AutoencoderService>(dir_ + "/ae.json", nullptr);
     ASSERT_TRUE(ae_->Load().ok());
     ae_server_ = std::make_unique<testing::LoopbackServer>(ae_.get());
   }
@@ -84,7 +84,7 @@ class OrchestratorTest : public ::testing::Test {
   testing::FakeGate gate_;
   testing::FakeLlm llm_;
   std::unique_ptr<testing::LoopbackServer> gate_server_, llm_server_;
-  std::unique_ptr<ae::AutoencoderService> ae_;
+  std::unique_ptr<autoencoder::AutoencoderService> ae_;
   std::unique_ptr<testing::LoopbackServer> ae_server_;
   std::shared_ptr<prometheus::Registry> registry_ = std::make_shared<prometheus::Registry>();
   std::unique_ptr<testing::LoopbackServer> server_;
@@ -146,7 +146,7 @@ TEST_F(OrchestratorTest, UncertainWithLabelsIsCorrectedByTheAutoencoder) {
   *item->mutable_llm_scores() = resp.llm_scores();
   *item->mutable_explanation()->mutable_labels() = resp.explanation_used();
   grace::v1::CorrectResponse expected;
-  ASSERT_TRUE(ae::CorrectBatch(*ae_->current()->model, direct, &expected).ok());
+  ASSERT_TRUE(autoencoder::CorrectBatch(*ae_->current()->model, direct, &expected).ok());
   for (int i = 0; i < 8; ++i) {
     EXPECT_EQ(resp.corrected_scores(i).action(), expected.items(0).corrected_scores(i).action());
     EXPECT_DOUBLE_EQ(resp.corrected_scores(i).score(), expected.items(0).corrected_scores(i).score());

@@ -13,7 +13,7 @@
 #include "common/api/convert.h"
 #include "common/core/explanation.h"
 #include "common/core/schema.h"
-#include "common/data/csv.h"
+#include "common/data/csv/csv.h"
 
 namespace grace::client {
 namespace {

@@ -1,0 +1,140 @@
+// The constants of the MANNERS-DB+ twin's annotator and disagreement models
+// (twin.h), with why each has its value; TwinParameters() writes them into
+// every twin manifest. Internal to common/data (the twin's files); the
+// consensus model's constants are in sim_llm/consensus.cc.
+#pragma once
+
+#include <array>
+#include <string_view>
+
+#include "common/core/explanation.h"
+#include "common/core/schema.h"
+#include "common/data/twin.h"
+
+// Fitted parameters are GRACE_TWIN_PARAM: constexpr in the library; an
+// offline fitting program (see `grace data calibrate`) may define it as
+// `inline` to make them adjustable while it searches.
+#ifndef GRACE_TWIN_PARAM
+#define GRACE_TWIN_PARAM inline constexpr
+#endif
+
+namespace grace::data::twin_model {
+
+// ---- Annotators ----
+// Annotator noise sd per action in an average scene (the part of the
+// disagreement no explanation accounts for; scaled per scene by the
+// disagreement level below). Offsets, gains and noise were refitted for
+// generator version 2 by moment matching on the seed-1 resampled twin
+// (2 rounds: noise by the per-slot mean within-scene variance, offset by
+// the per-slot mean, gain by the between-scene variance).
+GRACE_TWIN_PARAM double kNoiseSd[core::kActionCount] = {1.372, 1.287, 1.226, 1.233, 1.283, 1.205, 1.239, 1.188, 1.447};
+// Strength of an annotator's preferences, and their personal bias sd.
+inline constexpr double kPreferenceGain = 2.5;
+inline constexpr double kBiasSd = 0.35;
+// Attention: every annotator weighs each category kBaseAttention and two
+// focus categories kFocusAttention + U(0, kFocusSpread).
+inline constexpr double kBaseAttention = 0.3;
+inline constexpr double kFocusAttention = 1.0;
+inline constexpr double kFocusSpread = 0.5;
+inline constexpr int kFocusCount = 2;
+inline constexpr double kMeanAttention =
+    kBaseAttention * (core::kCategoryCount - kFocusCount) / core::kCategoryCount +
+    (kFocusAttention + kFocusSpread / 2) * kFocusCount / core::kCategoryCount;
+// A category is salient in a scene when |c_k| >= this; focus categories that
+// are salient are what the annotator's explanation names.
+inline constexpr double kSalient = 0.35;
+// Obvious readings (|c_k| >= kObvious) are also named, with this probability,
+// by annotators who do not focus on them.
+inline constexpr double kObvious = 0.7;
+inline constexpr double kObviousMention = 0.15;
+// Annotators per scene: 2, 3 or 4 with these probabilities (mean 3.08).
+inline constexpr double kShareOfScenesWithTwoAnnotators = 0.06;
+inline constexpr double kShareOfScenesWithFourAnnotators = 0.14;
+// Scenes each pool annotator rates on average.
+inline constexpr int kScenesPerAnnotator = 10;
+
+// ---- Disagreement (generator version 2) ----
+// Why: in version 1 an annotator's departure from the consensus was
+// preference x reading + noise with one noise sd per action, so the
+// expected per-scene variance hardly moved with the scene; with ~3
+// annotators per scene the weak labels were sampling noise and every gate
+// family scored balanced accuracy 0.50. In real MANNERS-DB (14.7 annotators
+// per scene) disagreement does follow the scene: food and drinks in an
+// empty room split people (variance 2.3 vs 1.4: carry to whom?) while floor
+// cleaning in an empty room is agreed on (1.1 vs 1.4); arrow scenes split
+// people more than circle scenes (1.49 vs 1.33), and so do a far nearest
+// person, an animal, a closest human not facing the robot, no group.
+//
+// Model: the departures (preference part and noise part, not the
+// annotator's constant bias) are multiplied by sqrt(level[a](x)), a
+// log-linear function of the DisagreementFeatures f_j(x) - the means
+// kDisagreementFeatureMean (formula below). kDisagreementCoef is a ridge fit (alpha kDisagreementRidgeAlpha, with
+// intercept) of log(var + kDisagreementLogOffset) of each real scene's
+// scores on the twelve DisagreementFeatures, one fit per MANNERS-DB slot;
+// FitDisagreementModel (calibration.h) re-derives it from
+// not_normallized.csv and a test checks these constants against it.
+// Cross-validated R^2 of the fit per slot is 0.06-0.15: the features
+// explain a real but small part of who disagrees.
+//
+// The weak label is about the scene as a whole, so the model has two
+// parts: the scene part (the mean over the 8 slots of the fitted
+// log-variance, kDisagreementCommonCoef) and each action's own deviation
+// from it:
+//   log level[a] = kDisagreementGain * scene part
+//                  + kDisagreementActionGain * (action part - scene part).
+// Gains 1 / 1 are real MANNERS-DB's relationship. But real MANNERS-DB
+// itself, subsampled to 3 annotators per scene, gives the gate only ~0.54
+// balanced accuracy (LR and SVM, scikit-learn, 3 subsamples): three
+// opinions are a noisy variance estimate. MANNERS-DB+ had ~3.08 annotators
+// per scene and a gate that learnt (GRACE paper, Table I right side), so
+// its disagreement followed the scene more strongly than MANNERS-DB's
+// features show. kDisagreementGain sharpens the scene part (same
+// directions, same relative sizes) until the twin's gate lands in the
+// range a real dataset gives (0.6-0.7, not more). ASSUMED, and said so in
+// the manifest. What it means: over the real scenes the scene-part
+// multiplier spans 0.57-1.93 (5th-95th percentile) at gain 5 (0.89-1.14
+// at gain 1), about the spread of real MANNERS-DB's observed per-scene
+// mean variance / overall mean (0.61-1.46), so the twin puts on its
+// features the scene-to-scene spread real scenes show. Measured with
+// scikit-learn LR / SVM (C = 1, 5 folds) on the seed-1 twin: gain 1 ->
+// 0.50 / 0.52, 3 -> 0.57 / 0.56, 5 -> 0.66 / 0.66, 8 -> 0.75 / 0.75.
+// Gain 4 is not used: there k-means splits the twin at 0.30 uncertain,
+// at the bound's edge; at 5 the share is 0.36-0.40 over seeds and scene
+// sources, like real MANNERS-DB's 0.383. The actions' own deviations (food
+// and drinks in an empty room split people, floor cleaning does not) are
+// kept at the real size.
+GRACE_TWIN_PARAM double kDisagreementGain = 5.0;
+GRACE_TWIN_PARAM double kDisagreementActionGain = 1.0;
+inline constexpr double kDisagreementRidgeAlpha = 3.0;
+inline constexpr double kDisagreementLogOffset = 0.25;
+inline constexpr std::string_view kDisagreementFeatureNamesArray[kDisagreementFeatureCount] = {
+    "empty", "arrow", "animal", "child", "sofa", "music", "crowd", "far", "radius", "group",
+    "closest_human_faces_robot", "robot_faces_closest_human"};
+// Means of the features over the 750 real MANNERS-DB scenes (centre of the
+// model: an average real scene has level 1).
+inline constexpr double kDisagreementFeatureMean[kDisagreementFeatureCount] = {
+    0.0760, 0.4760, 0.2213, 0.2000, 0.1987, 0.0920, 0.5598, 0.2822, -0.0201, 0.2680, 0.3093, 0.2293};
+// [MANNERS-DB slot][feature]; slot 8 (index 7) is cleaning in circle
+// scenes and starting_conversation in arrow scenes, and serves both twin
+// actions (its arrow coefficient is the conversation-vs-cleaning gap).
+inline constexpr double kDisagreementCoef[8][kDisagreementFeatureCount] = {
+    {-0.334, +0.091, +0.014, -0.043, -0.010, +0.070, -0.004, +0.168, +0.049, -0.140, -0.121, -0.013},
+    {-0.321, +0.077, +0.016, -0.079, -0.013, +0.030, +0.067, +0.130, +0.032, -0.159, -0.130, -0.014},
+    {+0.434, +0.074, +0.084, +0.004, -0.053, -0.015, +0.020, +0.048, +0.007, +0.051, +0.048, -0.036},
+    {+0.451, +0.102, +0.106, +0.011, -0.039, +0.005, -0.005, +0.069, +0.004, +0.034, +0.050, -0.028},
+    {+0.461, +0.094, +0.096, +0.033, -0.046, -0.020, -0.002, +0.067, +0.013, +0.036, +0.024, -0.033},
+    {+0.123, +0.076, +0.136, +0.001, +0.007, +0.010, +0.112, -0.063, +0.018, +0.044, +0.056, -0.029},
+    {+0.078, +0.062, -0.001, +0.019, -0.029, -0.013, -0.151, +0.227, +0.015, -0.052, -0.100, -0.052},
+    {+0.044, +0.235, +0.060, +0.004, -0.002, +0.068, +0.127, -0.093, -0.003, -0.009, +0.048, +0.009},
+};
+// The scene part: mean of kDisagreementCoef over the 8 slots.
+constexpr std::array<double, kDisagreementFeatureCount> MeanOverSlots() {
+  std::array<double, kDisagreementFeatureCount> m{};
+  for (const auto& row : kDisagreementCoef) {
+    for (int j = 0; j < kDisagreementFeatureCount; ++j) m[j] += row[j] / 8.0;
+  }
+  return m;
+}
+inline constexpr std::array<double, kDisagreementFeatureCount> kDisagreementCommonCoef = MeanOverSlots();
+
+}  // namespace grace::data::twin_model

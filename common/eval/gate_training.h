@@ -1,0 +1,39 @@
+// Training the gate's artifact (common/ml/gate/gate_artifact.h) from a
+// dataset: weak labels -> (optional) nested CV for honest metrics ->
+// randomized search on all scenes -> refit on all scenes with probability
+// outputs -> the artifact JSON, with the data's fingerprint and the notes
+// that say how it was made.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <Eigen/Dense>
+#include <nlohmann/json.hpp>
+
+#include "common/core/status.h"
+#include "common/data/dataset.h"
+#include "common/eval/nested_cv.h"
+#include "common/ml/gate/gate_model.h"
+
+namespace grace::eval {
+
+// Rows = scenes (Dataset::scenes order): ml::ModelFeatureMatrix, the
+// encoding the gate service classifies with.
+Eigen::MatrixXd SceneFeatureMatrix(const data::Dataset& dataset);
+
+// FNV-1a 64 over the dataset kind, every scene's model features and every
+// annotation's scene index and scores: "fnv1a64:0123456789abcdef".
+std::string DatasetHash(const data::Dataset& dataset);
+
+struct TrainGateOptions {
+  uint64_t seed = 0;
+  NestedCvOptions cv;        // folds, candidates, threads, progress
+  bool run_nested_cv = true; // the CV metrics in the artifact; off for quick tests
+  int kmeans_restarts = 10;
+};
+
+StatusOr<nlohmann::json> TrainGateArtifact(const data::Dataset& dataset, const ml::GateSpec& spec,
+                                           const TrainGateOptions& options);
+
+}  // namespace grace::eval

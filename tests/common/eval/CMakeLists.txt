@@ -1,0 +1,18 @@
+set(eval_test_dir ${CMAKE_CURRENT_SOURCE_DIR})
+grace_add_test(eval_test
+  SOURCES kmeans_test.cc classification_metrics_test.cc regression_metrics_test.cc gate_search_test.cc
+          nested_cv_test.cc llm_eval_test.cc
+  LIBS grace_eval grace_data)
+grace_add_test(score_cv_test SOURCES score_cv_test.cc LIBS grace_eval grace_data)
+
+# scikit-learn parity of LR and SVM on the same folds (about 40 s of CPU:
+# grace eval gate --models lr,svm, then the sklearn nested CV twice). It needs
+# the real MANNERS-DB: without it the script reports a skip (exit 77).
+# The Debian python (the one with sklearn), not whichever python3 is first on PATH.
+set(GRACE_DEBIAN_PYTHON /usr/bin/python3)
+add_test(NAME ml_gate_sklearn_parity
+         COMMAND ${GRACE_DEBIAN_PYTHON} ${eval_test_dir}/sklearn_parity.py
+                 --grace $<TARGET_FILE:grace>
+                 --data ${GRACE_MANNERSDB_DIR}/not_normallized.csv
+                 --work ${CMAKE_CURRENT_BINARY_DIR}/parity)
+set_tests_properties(ml_gate_sklearn_parity PROPERTIES TIMEOUT 600 LABELS "parity" SKIP_RETURN_CODE 77)

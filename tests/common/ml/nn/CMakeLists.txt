@@ -1,0 +1,3 @@
+grace_add_test(nn_layers_test SOURCES nn_layers_test.cc LIBS grace_ml_nn)
+# The toy GRACE model is scored with common/eval's RMSE.
+grace_add_test(grace_model_test SOURCES grace_model_test.cc LIBS grace_ml_nn grace_eval)

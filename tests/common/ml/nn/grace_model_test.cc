@@ -1,0 +1,191 @@
+// The GRACE autoencoder on a small synthetic problem where the explanation
+// determines the score: human score of slot a = 1 + 4 * E[a % 7], the LLM
+// score carries no information. Correction with explanations must beat the
+// no-explanation AE by far; explanation generation must name the category
+// that set a score; the artifact must round-trip exactly.
+#include <cstdio>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "common/core/explanation.h"
+#include "common/ml/nn/grace_model.h"
+#include "common/ml/nn/autoencoder.h"
+#include "common/ml/nn/trainer.h"
+#include "common/eval/regression_metrics.h"
+
+namespace grace::ml {
+namespace {
+
+using eval::Rmse;
+using nn::Matrix;
+constexpr int kSlots = 8;  // MANNERS-DB kind
+
+struct Toy {
+  Matrix llm, human, labels;  // n x slots, n x slots, n x 7 (rows = samples)
+};
+
+Toy MakeToy(int n, uint64_t seed) {
+  nn::Rng rng(seed);
+  Toy t{Matrix(n, kSlots), Matrix(n, kSlots), Matrix(n, core::kCategoryCount)};
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < core::kCategoryCount; ++k) t.labels(i, k) = static_cast<float>(rng() % 3) * 0.5f;
+    for (int a = 0; a < kSlots; ++a) {
+      t.human(i, a) = 1.0f + 4.0f * t.labels(i, a % core::kCategoryCount);
+      t.llm(i, a) = 3.0f + nn::UniformFloat(rng, 0.5f);
+    }
+  }
+  return t;
+}
+
+nn::AeSamples GraceSamples(const Toy& t) {
+  const int n = static_cast<int>(t.llm.rows());
+  nn::AeSamples s;
+  s.cond.resize(1, 2 * n);
+  s.s_in.resize(kSlots, 2 * n);
+  s.e_in.resize(core::kCategoryCount, 2 * n);
+  s.s_target.resize(kSlots, 2 * n);
+  s.e_target.resize(core::kCategoryCount, 2 * n);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::VectorXf human = (t.human.row(i).transpose().array() - 1.0f) / 4.0f;
+    const Eigen::VectorXf llm = (t.llm.row(i).transpose().array() - 1.0f) / 4.0f;
+    for (int c = 0; c < 2; ++c) {
+      const int col = 2 * i + c;
+      s.cond(0, col) = static_cast<float>(c);
+      s.s_in.col(col) = c == 0 ? llm : human;
+      s.e_in.col(col) = c == 0 ? Eigen::VectorXf(t.labels.row(i).transpose())
+                               : Eigen::VectorXf::Constant(core::kCategoryCount, 0.5f);
+      s.s_target.col(col) = human;
+      s.e_target.col(col) = t.labels.row(i).transpose();
+    }
+  }
+  return s;
+}
+
+nn::AeSamples AeOnlySamples(const Toy& t) {
+  nn::AeSamples s;
+  s.s_in = ((t.llm.transpose().array() - 1.0f) / 4.0f).matrix();
+  s.s_target = ((t.human.transpose().array() - 1.0f) / 4.0f).matrix();
+  s.cond.resize(1, s.s_in.cols());
+  s.e_in.resize(core::kCategoryCount, s.s_in.cols());
+  s.e_target = s.e_in;
+  return s;
+}
+
+nn::TrainOptions FastOptions() {
+  nn::TrainOptions o;
+  o.max_epochs = 40;
+  o.seed = 7;
+  return o;
+}
+
+double CorrectionRmse(const GraceModel& m, const Toy& t) {
+  const auto out = m.Correct(t.llm, t.labels);
+  std::vector<double> truth, pred;
+  for (Eigen::Index i = 0; i < t.human.size(); ++i) {
+    truth.push_back(t.human.data()[i]);
+    pred.push_back(out.scores.data()[i]);
+  }
+  return Rmse(truth, pred);
+}
+
+class GraceToyTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const Toy train = MakeToy(600, 1), val = MakeToy(150, 2);
+    nn::Rng rng(3);
+    nn::AeConfig grace_config;
+    grace_config.slots = kSlots;
+    nn::Autoencoder grace(grace_config);
+    grace.InitTorchDefault(rng);
+    const auto report = nn::Train(grace, GraceSamples(train), GraceSamples(val), FastOptions());
+    grace_ = GraceModel::FromTrained(core::DatasetKind::kMannersDb, std::move(grace),
+                                     {{"model_id", "toy-grace"}, {"variant", "grace"},
+                                      {"training", report.ToJson()}})
+                 .release();
+    nn::AeConfig ae_config = grace_config;
+    ae_config.explanations = false;
+    nn::Autoencoder ae(ae_config);
+    ae.InitTorchDefault(rng);
+    nn::Train(ae, AeOnlySamples(train), AeOnlySamples(val), FastOptions());
+    ae_ = GraceModel::FromTrained(core::DatasetKind::kMannersDb, std::move(ae),
+                                  {{"model_id", "toy-ae"}, {"variant", "ae"}})
+              .release();
+  }
+  static void TearDownTestSuite() {
+    delete grace_;
+    delete ae_;
+  }
+  static GraceModel* grace_;
+  static GraceModel* ae_;
+};
+GraceModel* GraceToyTest::grace_ = nullptr;
+GraceModel* GraceToyTest::ae_ = nullptr;
+
+TEST_F(GraceToyTest, ExplanationsMakeCorrectionFarBetterThanPlainAe) {
+  const Toy test = MakeToy(200, 99);
+  const double grace_rmse = CorrectionRmse(*grace_, test);
+  const double ae_rmse = CorrectionRmse(*ae_, test);
+  // Human scores have std ~1.63 and the LLM score says nothing: the AE can
+  // only learn the mean; GRACE reads the score off the explanation.
+  EXPECT_GT(ae_rmse, 1.4);
+  EXPECT_LT(grace_rmse, 0.35);
+  EXPECT_LT(grace_rmse, ae_rmse / 4);
+}
+
+TEST_F(GraceToyTest, ExplanationGenerationRecoversTheDeterminingCategory) {
+  for (int k = 0; k < core::kCategoryCount; ++k) {
+    for (int pole : {-1, +1}) {
+      Matrix human = Matrix::Constant(1, kSlots, 3.0f);
+      for (int a = 0; a < kSlots; ++a)
+        if (a % core::kCategoryCount == k) human(0, a) = pole > 0 ? 5.0f : 1.0f;
+      const auto out = grace_->Explain(human);
+      ASSERT_EQ(out.explanations.cols(), core::kCategoryCount);
+      std::array<double, core::kCategoryCount> e;
+      for (int c = 0; c < core::kCategoryCount; ++c) e[c] = out.explanations(0, c);
+      const auto reading = core::ReadExplanation(e);
+      EXPECT_EQ(static_cast<int>(reading[0].category), k) << "pole " << pole;
+      EXPECT_EQ(reading[0].pole, pole) << "category " << k;
+      EXPECT_GT(reading[0].probability, 0.8);
+    }
+  }
+}
+
+TEST_F(GraceToyTest, ArtifactRoundTripGivesIdenticalOutputs) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("grace_model_test_" + std::to_string(::getpid()) + ".json")).string();
+  ASSERT_TRUE(grace_->Save(path).ok());
+  auto loaded = GraceModel::Load(path);
+  std::filesystem::remove(path);
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  const GraceModel& m = **loaded;
+  EXPECT_EQ(m.model_id(), "toy-grace");
+  EXPECT_EQ(m.kind(), core::DatasetKind::kMannersDb);
+  EXPECT_EQ(m.slot_count(), kSlots);
+  EXPECT_EQ(m.metadata()["architecture"]["branch_width"], 64);
+  EXPECT_EQ(m.metadata()["actions"].size(), 8u);
+  EXPECT_EQ(m.metadata()["categories"].size(), 7u);
+  EXPECT_FALSE(m.metadata().contains("weights"));
+  const Toy t = MakeToy(20, 5);
+  const auto a = grace_->Correct(t.llm, t.labels), b = m.Correct(t.llm, t.labels);
+  EXPECT_EQ(a.scores, b.scores);
+  EXPECT_EQ(a.explanations, b.explanations);
+  const auto c = grace_->Explain(t.human), d = m.Explain(t.human);
+  EXPECT_EQ(c.explanations, d.explanations);
+  EXPECT_TRUE((a.scores.array() >= 1.0f).all() && (a.scores.array() <= 5.0f).all());
+}
+
+TEST_F(GraceToyTest, WrongColumnCountGivesEmptyOutput) {
+  const auto out = grace_->Correct(Matrix::Constant(2, 9, 3.0f), Matrix::Constant(2, 7, 0.5f));
+  EXPECT_EQ(out.scores.size(), 0);
+}
+
+TEST(GraceModelLoadTest, Errors) {
+  EXPECT_EQ(GraceModel::Load("/nonexistent/model.json").status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(GraceModel::FromJson({{"format", "other"}}).status().code(), StatusCode::kDataLoss);
+  EXPECT_EQ(GraceModel::FromJson({{"format", kGraceArtifactFormat}, {"version", 99}}).status().code(),
+            StatusCode::kFailedPrecondition);
+}
+
+}  // namespace
+}  // namespace grace::ml
