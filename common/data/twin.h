@@ -85,7 +85,7 @@ int DisagreementSlot(core::Action action);
 // scene and action relative to an average real scene (mean about 1 over
 // MANNERS-DB's scenes): exp(gain * scene part + action gain * (action's
 // part - scene part)), each part sum_j coef_j * (f_j - mean f_j); see
-// twin.cc. Deterministic in features and action.
+// twin_disagreement.cc. Deterministic in features and action.
 double DisagreementLevel(const core::Scene& scene, core::Action action);
 // The same from the scene's DisagreementFeatures.
 double DisagreementLevel(const DisagreementFeatureVector& features, core::Action action);

@@ -38,7 +38,7 @@ std::string TrainingDataHash(const data::Dataset& ds, const LlmScores* llm, cons
 }
 
 StatusOr<std::unique_ptr<ml::GraceModel>> TrainCorrector(const data::Dataset& dataset, const LlmScores& llm,
-                                                     const TrainAeOptions& options) {
+                                                         const TrainAeOptions& options) {
   const Approach approach = options.approach;
   if (!UsesLlm(approach) || approach == Approach::kRawLlm)
     return InvalidArgument("--variant must be an autoencoder (grace, grace+n, ae, vae, dae)");

@@ -23,7 +23,7 @@ struct TrainAeOptions {
   uint64_t seed = 0;
 };
 StatusOr<std::unique_ptr<ml::GraceModel>> TrainCorrector(const data::Dataset& dataset, const LlmScores& llm,
-                                                     const TrainAeOptions& options);
+                                                         const TrainAeOptions& options);
 
 // Fingerprint of the data a model saw (scenes, scores, labels, LLM scores):
 // FNV-1a 64, hex.

@@ -147,7 +147,7 @@ std::string SimLlmJsonl(const data::Dataset& ds, const data::SimLlmPreset& prese
   return out;
 }
 
-// Every constant of the twin model (twin.cc), so a manifest says which
+// Every constant of the twin model (twin_constants.h, sim_llm/consensus.cc), so a manifest says which
 // model wrote the files.
 nlohmann::ordered_json TwinModelJson() {
   const data::TwinModelParameters p = data::TwinParameters();
@@ -334,7 +334,7 @@ void Register(CLI::App& root) {
     auto fit = std::make_shared<bool>(false);
     c->add_flag("--fit-disagreement", *fit,
                 "Refit the twin's disagreement coefficients on the real data and print them as C++ (the table in "
-                "common/data/twin.cc), then exit");
+                "common/data/twin_constants.h), then exit");
     c->callback([o, json, fit] {
       if (*fit) {
         ExitCode() = PrintDisagreementFit(*o);

@@ -61,7 +61,7 @@ INSTANTIATE_TEST_SUITE_P(Sources, TwinCalibrationTest,
                                   "Seed" + std::to_string(info.param.seed);
                          });
 
-// The disagreement table in twin.cc is what real MANNERS-DB gives (the
+// The disagreement table in twin_constants.h is what real MANNERS-DB gives (the
 // constants are printed by `grace data calibrate --fit-disagreement`).
 TEST(TwinDisagreement, CoefficientsAreTheRidgeFitOnRealMannersDb) {
   GRACE_SKIP_WITHOUT_MANNERSDB();
