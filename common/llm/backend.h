@@ -16,6 +16,7 @@
 #include "common/core/explanation.h"
 #include "common/core/schema.h"
 #include "common/core/status.h"
+#include "common/llm/call_context.h"
 #include "common/llm/http_client.h"
 #include "common/llm/prompt.h"
 #include "common/llm/topk.h"
@@ -29,6 +30,13 @@ struct BackendQuery {
   // For backends that look answers up instead of asking (replay, sim).
   const core::Scene* scene = nullptr;
   core::Action action = core::Action::kUnspecified;
+  // The call this query is for (deadline, cancellation); null: none.
+  const CallContext* call = nullptr;
+
+  const CallContext& context() const {
+    static const CallContext kNoCall;
+    return call ? *call : kNoCall;
+  }
 };
 
 class Backend {
@@ -47,6 +55,9 @@ class Backend {
   virtual std::string_view default_template() const = 0;
   // Labels explanations without asking a model (sim's keyword labeller).
   virtual bool keyword_labeller() const { return false; }
+  // Query is a computation in memory that never blocks (sim, replay): a
+  // server may answer on the thread that received the call.
+  virtual bool answers_locally() const { return false; }
   // The top-k answer. Must fail (never return) an answer without any of the
   // query's letters, so that no failed answer is cached.
   virtual StatusOr<TopK> Query(const BackendQuery& query) = 0;
@@ -65,9 +76,11 @@ struct BackendConfig {
   HttpOptions http;
 };
 
+// The backend config.kind names (backend.cc).
 StatusOr<std::unique_ptr<Backend>> MakeBackend(const BackendConfig& config);
 
-// The pieces, for tests.
+// Each backend, in its own file (openai_backend.cc, replay_backend.cc,
+// sim_backend.cc).
 StatusOr<std::unique_ptr<Backend>> MakeOpenAiBackend(const BackendConfig& config, bool chat);
 StatusOr<std::unique_ptr<Backend>> MakeReplayBackend(const BackendConfig& config);
 StatusOr<std::unique_ptr<Backend>> MakeSimBackend(const BackendConfig& config);

@@ -88,6 +88,17 @@ struct HttpClient::Attempt {
   std::string curl_error;
   HttpResponse response;
   double retry_after_s = -1;
+  bool cancelled = false;      // the call was cancelled; the transfer was stopped
+  bool cut_by_deadline = false;  // the attempt's timeout was the call's deadline
+};
+
+struct HttpClient::Handle {
+  CURL* easy = curl_easy_init();
+  CURLM* multi = curl_multi_init();
+  ~Handle() {
+    curl_multi_cleanup(multi);
+    curl_easy_cleanup(easy);
+  }
 };
 
 HttpClient::HttpClient(HttpOptions options) : options_(options) {
@@ -104,7 +115,7 @@ HttpClient::HttpClient(HttpOptions options) : options_(options) {
 }
 
 HttpClient::~HttpClient() {
-  for (void* h : idle_) curl_easy_cleanup(static_cast<CURL*>(h));
+  for (Handle* h : idle_) delete h;
   curl_share_cleanup(static_cast<CURLSH*>(share_));
 }
 
@@ -113,21 +124,25 @@ int64_t HttpClient::attempts() const {
   return attempts_;
 }
 
-void* HttpClient::AcquireHandle() {
+StatusOr<HttpClient::Handle*> HttpClient::AcquireHandle(const CallContext& call, const std::string& url) {
   std::unique_lock lock(mu_);
-  cv_.wait(lock, [&] { return in_flight_ < options_.max_concurrency; });
+  while (in_flight_ >= options_.max_concurrency) {
+    GRACE_RETURN_IF_ERROR(call.Check("while waiting for one of the " + std::to_string(options_.max_concurrency) +
+                                     " backend requests in flight (--backend-max-concurrency) to POST " + url));
+    cv_.wait_for(lock, call.Bound(kCancelPollInterval));
+  }
   ++in_flight_;
   ++attempts_;
   if (!idle_.empty()) {
-    void* h = idle_.back();
+    Handle* h = idle_.back();
     idle_.pop_back();
     return h;
   }
   lock.unlock();
-  return curl_easy_init();
+  return new Handle();
 }
 
-void HttpClient::ReleaseHandle(void* handle) {
+void HttpClient::ReleaseHandle(Handle* handle) {
   {
     std::lock_guard lock(mu_);
     --in_flight_;
@@ -136,10 +151,11 @@ void HttpClient::ReleaseHandle(void* handle) {
   cv_.notify_one();
 }
 
-HttpClient::Attempt HttpClient::Once(void* handle, const std::string& url, const std::string& body,
-                                     const std::vector<std::string>& headers) {
-  CURL* curl = static_cast<CURL*>(handle);
-  // Reset keeps the handle's live connections; options are set again below.
+HttpClient::Attempt HttpClient::PostOnce(Handle& handle, const std::string& url, const std::string& body,
+                                         const std::vector<std::string>& headers, const CallContext& call) {
+  CURL* curl = handle.easy;
+  // Reset keeps the connections (they live in the share); options are set
+  // again below.
   curl_easy_reset(curl);
   Attempt a;
   Headers h;
@@ -150,14 +166,20 @@ HttpClient::Attempt HttpClient::Once(void* handle, const std::string& url, const
   list = curl_slist_append(list, "Expect:");
   for (const auto& header : headers) list = curl_slist_append(list, header.c_str());
   char errbuf[CURL_ERROR_SIZE] = {0};
+  const std::chrono::milliseconds total(options_.total_timeout_ms);
+  const std::chrono::milliseconds timeout = call.Bound(total);
+  a.cut_by_deadline = timeout < total;
+  // curl reads a timeout of 0 as "none".
+  const long timeout_ms = std::max<long>(1, static_cast<long>(timeout.count()));
+  const long connect_ms = std::max<long>(1, static_cast<long>(call.Bound(std::chrono::milliseconds(options_.connect_timeout_ms)).count()));
   curl_easy_setopt(curl, CURLOPT_SHARE, static_cast<CURLSH*>(share_));
   curl_easy_setopt(curl, CURLOPT_URL, url.c_str());
   curl_easy_setopt(curl, CURLOPT_POST, 1L);
   curl_easy_setopt(curl, CURLOPT_POSTFIELDS, body.data());
   curl_easy_setopt(curl, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(body.size()));
   curl_easy_setopt(curl, CURLOPT_HTTPHEADER, list);
-  curl_easy_setopt(curl, CURLOPT_CONNECTTIMEOUT_MS, static_cast<long>(options_.connect_timeout_ms));
-  curl_easy_setopt(curl, CURLOPT_TIMEOUT_MS, static_cast<long>(options_.total_timeout_ms));
+  curl_easy_setopt(curl, CURLOPT_CONNECTTIMEOUT_MS, connect_ms);
+  curl_easy_setopt(curl, CURLOPT_TIMEOUT_MS, timeout_ms);
   curl_easy_setopt(curl, CURLOPT_NOSIGNAL, 1L);
   curl_easy_setopt(curl, CURLOPT_TCP_KEEPALIVE, 1L);
   curl_easy_setopt(curl, CURLOPT_ACCEPT_ENCODING, "");
@@ -166,10 +188,35 @@ HttpClient::Attempt HttpClient::Once(void* handle, const std::string& url, const
   curl_easy_setopt(curl, CURLOPT_HEADERFUNCTION, ReadHeader);
   curl_easy_setopt(curl, CURLOPT_HEADERDATA, &h);
   curl_easy_setopt(curl, CURLOPT_ERRORBUFFER, errbuf);
-  a.curl = curl_easy_perform(curl);
+  // The multi interface instead of curl_easy_perform, so that the transfer
+  // can be given up between two polls when the call is cancelled.
+  curl_multi_add_handle(handle.multi, curl);
+  int running = 0;
+  CURLMcode mc = curl_multi_perform(handle.multi, &running);
+  while (mc == CURLM_OK && running > 0) {
+    if (call.cancelled()) {
+      a.cancelled = true;
+      break;
+    }
+    mc = curl_multi_poll(handle.multi, nullptr, 0, static_cast<int>(kCancelPollInterval.count()), nullptr);
+    if (mc == CURLM_OK) mc = curl_multi_perform(handle.multi, &running);
+  }
+  if (mc != CURLM_OK) {
+    a.curl = CURLE_RECV_ERROR;
+    a.curl_error = curl_multi_strerror(mc);
+  } else if (!a.cancelled) {
+    int left = 0;
+    while (CURLMsg* m = curl_multi_info_read(handle.multi, &left)) {
+      if (m->msg == CURLMSG_DONE && m->easy_handle == curl) a.curl = m->data.result;
+    }
+  }
+  // Removing a transfer that has not finished closes its connection: the
+  // server sees the client go away.
+  curl_multi_remove_handle(handle.multi, curl);
   curl_slist_free_all(list);
+  if (a.cancelled) return a;
   if (a.curl != CURLE_OK) {
-    a.curl_error = errbuf[0] ? errbuf : curl_easy_strerror(a.curl);
+    if (a.curl_error.empty()) a.curl_error = errbuf[0] ? errbuf : curl_easy_strerror(a.curl);
   } else {
     curl_easy_getinfo(curl, CURLINFO_RESPONSE_CODE, &a.response.status);
   }
@@ -179,21 +226,28 @@ HttpClient::Attempt HttpClient::Once(void* handle, const std::string& url, const
 }
 
 StatusOr<HttpResponse> HttpClient::PostJson(const std::string& url, const std::string& body,
-                                            const std::vector<std::string>& headers) {
+                                            const std::vector<std::string>& headers, const CallContext& call) {
   thread_local std::mt19937_64 rng(std::random_device{}());
   const int attempts = 1 + std::max(0, options_.max_retries);
+  const std::string where = "backend POST " + url;
   Status last;
   for (int attempt = 1; attempt <= attempts; ++attempt) {
-    void* handle = AcquireHandle();
-    Attempt a = Once(handle, url, body, headers);
+    const std::string tries = " (attempt " + std::to_string(attempt) + " of " + std::to_string(attempts) + ")";
+    if (Status s = call.Check("before " + where + tries); !s.ok()) {
+      return last.ok() ? s : Status(s.code(), s.message() + "; the attempt before: " + last.message());
+    }
+    GRACE_ASSIGN_OR_RETURN(Handle * handle, AcquireHandle(call, url));
+    Attempt a = PostOnce(*handle, url, body, headers, call);
     ReleaseHandle(handle);
     a.response.attempts = attempt;
+    if (a.cancelled) return Status(StatusCode::kCancelled, "the call was cancelled during " + where + tries);
     double retry_after_s = -1;
     if (a.curl == CURLE_OK && a.response.status >= 200 && a.response.status < 300) return std::move(a.response);
-    const std::string where = "backend POST " + url;
-    const std::string tries = " (attempt " + std::to_string(attempt) + " of " + std::to_string(attempts) + ")";
     bool retry = false;
-    if (a.curl == CURLE_OPERATION_TIMEDOUT) {
+    if (a.curl == CURLE_OPERATION_TIMEDOUT && a.cut_by_deadline) {
+      // The call's own deadline, not --backend-timeout-ms: nothing to retry.
+      return DeadlineExceeded(where + " timed out at the call's deadline: " + a.curl_error + tries);
+    } else if (a.curl == CURLE_OPERATION_TIMEDOUT) {
       last = DeadlineExceeded(where + " timed out: " + a.curl_error + tries);
       retry = true;
     } else if (a.curl != CURLE_OK) {
@@ -230,8 +284,18 @@ StatusOr<HttpResponse> HttpClient::PostJson(const std::string& url, const std::s
       }
       wait_ms = std::max(wait_ms, retry_after_s * 1000.0);
     }
+    if (call.has_deadline() && wait_ms >= static_cast<double>(call.remaining().count())) {
+      return last.WithContext("no retry: the call's deadline comes before the " +
+                              std::to_string(static_cast<int>(wait_ms)) + " ms backoff ends");
+    }
     spdlog::debug("{}; retrying in {:.0f} ms", last.ToString(), wait_ms);
-    std::this_thread::sleep_for(std::chrono::microseconds(static_cast<int64_t>(wait_ms * 1000)));
+    // In slices, so that a cancelled call stops waiting.
+    const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(static_cast<int64_t>(wait_ms * 1000));
+    for (auto now = std::chrono::steady_clock::now(); now < until && !call.cancelled();
+         now = std::chrono::steady_clock::now()) {
+      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
+          until - now, kCancelPollInterval));
+    }
   }
   return last;
 }

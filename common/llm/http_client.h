@@ -1,8 +1,12 @@
-// HTTP for the OpenAI-compatible backends, on libcurl: easy handles are
-// pooled and share one connection/DNS/TLS-session cache (keep-alive across
+// HTTP for the OpenAI-compatible backends, on libcurl: handles are pooled
+// and share one connection/DNS/TLS-session cache (keep-alive across
 // requests and threads), connect and total timeouts, a bound on requests in
 // flight, and retries with exponential backoff and full jitter on 429, 5xx
-// and timeouts, waiting at least what Retry-After asks.
+// and timeouts, waiting at least what Retry-After asks. The caller's
+// CallContext bounds it all: each attempt gets at most the time left before
+// the call's deadline, a retry that cannot finish in time is not made, and
+// a cancelled call stops its transfer (and closes its connection) within
+// kCancelPollInterval.
 #pragma once
 
 #include <condition_variable>
@@ -12,6 +16,7 @@
 #include <vector>
 
 #include "common/core/status.h"
+#include "common/llm/call_context.h"
 
 namespace grace::llm {
 
@@ -44,18 +49,23 @@ class HttpClient {
   //   429 -> RESOURCE_EXHAUSTED, 5xx / connection failure -> UNAVAILABLE,
   //   timeout -> DEADLINE_EXCEEDED, 401/403 -> PERMISSION_DENIED,
   //   other 4xx -> FAILED_PRECONDITION (with the body's start).
+  //   the call's deadline -> DEADLINE_EXCEEDED, cancelled -> CANCELLED.
   // `headers` ("Authorization: Bearer ...") are sent but never logged.
   StatusOr<HttpResponse> PostJson(const std::string& url, const std::string& body,
-                                  const std::vector<std::string>& headers);
+                                  const std::vector<std::string>& headers, const CallContext& call = {});
 
   const HttpOptions& options() const { return options_; }
   int64_t attempts() const;  // HTTP attempts made, retries included
 
  private:
   struct Attempt;
-  void* AcquireHandle();
-  void ReleaseHandle(void* handle);
-  Attempt Once(void* curl, const std::string& url, const std::string& body, const std::vector<std::string>& headers);
+  struct Handle;  // a curl easy handle and the multi handle that drives it
+  // Waits for a free slot under max_concurrency, at most until the call's
+  // deadline.
+  StatusOr<Handle*> AcquireHandle(const CallContext& call, const std::string& url);
+  void ReleaseHandle(Handle* handle);
+  Attempt PostOnce(Handle& handle, const std::string& url, const std::string& body,
+                   const std::vector<std::string>& headers, const CallContext& call);
 
   HttpOptions options_;
   void* share_ = nullptr;
@@ -63,7 +73,7 @@ class HttpClient {
   std::mutex mu_;
   std::condition_variable cv_;
   int in_flight_ = 0;
-  std::vector<void*> idle_;
+  std::vector<Handle*> idle_;
   int64_t attempts_ = 0;
 
   friend void HttpShareLock(void*, int, int, void*);

@@ -28,9 +28,7 @@ StatusOr<CacheRecord> ParseRecord(std::string_view json, std::string_view where)
   if (j.contains("created_unix_ms") && j["created_unix_ms"].is_number_integer()) {
     r.created_unix_ms = j["created_unix_ms"].get<int64_t>();
   }
-  auto topk = ParseTopK(j["topk"].dump(), w + ".topk");
-  if (!topk.ok()) return topk.status();
-  r.topk = std::move(*topk);
+  GRACE_ASSIGN_OR_RETURN(r.topk, ParseTopK(j["topk"].dump(), w + ".topk"));
   if (j.contains("key") && j["key"].is_string() && j["key"].get<std::string>() != r.Key().Hex()) {
     return DataLoss(w + ": key " + j["key"].get<std::string>() + " does not match the record's fields (" +
                     r.Key().Hex() + ")");

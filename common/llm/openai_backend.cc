@@ -76,20 +76,19 @@ class OpenAiBackend final : public Backend {
   }
 
   StatusOr<TopK> Query(const BackendQuery& q) override {
-    StatusOr<TopK> topk = chat_ ? Chat(q)
-                          : q.form == PromptForm::kCompletion ? EchoMethod(q)
-                                                              : NextToken(q);
-    if (!topk.ok()) return topk;
-    auto letters = ReadLetters(*topk, q.choices);
+    GRACE_ASSIGN_OR_RETURN(TopK topk, chat_                                 ? Chat(q)
+                                      : q.form == PromptForm::kCompletion ? EchoMethod(q)
+                                                                          : NextToken(q));
+    auto letters = ReadLetters(topk, q.choices);
     if (!letters.ok()) return letters.status().WithContext("backend " + url_);
     return topk;
   }
 
  private:
-  StatusOr<json> Post(const json& body) {
-    auto r = http_.PostJson(url_, body.dump(-1, ' ', false, json::error_handler_t::replace), auth_);
-    if (!r.ok()) return r.status();
-    return ParseAnswer(*r, url_);
+  StatusOr<json> Post(const json& body, const CallContext& call) {
+    GRACE_ASSIGN_OR_RETURN(HttpResponse r,
+                           http_.PostJson(url_, body.dump(-1, ' ', false, json::error_handler_t::replace), auth_, call));
+    return ParseAnswer(r, url_);
   }
 
   StatusOr<TopK> Chat(const BackendQuery& q) {
@@ -98,9 +97,8 @@ class OpenAiBackend final : public Backend {
     messages.push_back({{"role", "user"}, {"content", WithoutPlaceholder(q.prompt->text)}});
     json body{{"model", config_.model_id}, {"messages", messages}, {"max_tokens", 1},  {"temperature", 0},
               {"logprobs", true},         {"top_logprobs", 5},     {"n", 1}};
-    auto j = Post(body);
-    if (!j.ok()) return j.status();
-    const json& choice = (*j)["choices"][0];
+    GRACE_ASSIGN_OR_RETURN(const json j, Post(body, q.context()));
+    const json& choice = j["choices"][0];
     TopK t;
     t.answer = AnswerText(choice);
     const json* content = nullptr;
@@ -125,9 +123,8 @@ class OpenAiBackend final : public Backend {
     std::string prompt = WithoutPlaceholder(q.prompt->text);
     if (!q.prompt->system.empty()) prompt = q.prompt->system + "\n\n" + prompt;
     json body{{"model", config_.model_id}, {"prompt", prompt}, {"max_tokens", 1}, {"temperature", 0}, {"logprobs", 5}};
-    auto j = Post(body);
-    if (!j.ok()) return j.status();
-    const json& choice = (*j)["choices"][0];
+    GRACE_ASSIGN_OR_RETURN(const json j, Post(body, q.context()));
+    const json& choice = j["choices"][0];
     TopK t;
     t.answer = AnswerText(choice);
     if (!choice.contains("logprobs") || !choice["logprobs"].is_object() ||
@@ -157,9 +154,8 @@ class OpenAiBackend final : public Backend {
       const size_t letter_pos = prompt.size() - (text.size() - at - kAnswerPlaceholder.size()) - 1;
       json body{{"model", config_.model_id}, {"prompt", prompt}, {"max_tokens", 0},
                 {"temperature", 0},          {"echo", true},     {"logprobs", 0}};
-      auto j = Post(body);
-      if (!j.ok()) return j.status();
-      const json& choice = (*j)["choices"][0];
+      GRACE_ASSIGN_OR_RETURN(const json j, Post(body, q.context()));
+      const json& choice = j["choices"][0];
       if (!choice.contains("logprobs") || !choice["logprobs"].is_object() ||
           !choice["logprobs"].contains("token_logprobs") || !choice["logprobs"]["token_logprobs"].is_array() ||
           choice["logprobs"]["token_logprobs"].empty()) {
@@ -239,9 +235,8 @@ StatusOr<std::unique_ptr<Backend>> MakeOpenAiBackend(const BackendConfig& config
     return InvalidArgument("--base-url '" + config.base_url + "' must start with http:// or https://");
   }
   if (config.model_id.empty()) return FailedPrecondition("backend " + kind + " needs --model-id (the served model)");
-  auto key = ReadApiKey(config);
-  if (!key.ok()) return key.status();
-  return std::unique_ptr<Backend>(std::make_unique<OpenAiBackend>(config, chat, *key));
+  GRACE_ASSIGN_OR_RETURN(std::string key, ReadApiKey(config));
+  return std::unique_ptr<Backend>(std::make_unique<OpenAiBackend>(config, chat, std::move(key)));
 }
 
 }  // namespace grace::llm

@@ -44,13 +44,12 @@ class RedisCache final : public L2Cache {
   }
 
   StatusOr<std::optional<TopK>> Get(const CacheKey& key) override {
-    auto reply = Command({"HGET", hash_, key.Hex()});
-    if (!reply.ok()) return reply.status();
-    if ((*reply)->type == REDIS_REPLY_NIL) return std::optional<TopK>();
-    if ((*reply)->type != REDIS_REPLY_STRING) return Unavailable(location() + ": unexpected HGET reply");
-    auto record = ParseRecord(std::string_view((*reply)->str, (*reply)->len), location() + " " + key.Hex());
-    if (!record.ok()) return record.status();
-    return std::optional<TopK>(std::move(record->topk));
+    GRACE_ASSIGN_OR_RETURN(const Reply reply, Command({"HGET", hash_, key.Hex()}));
+    if (reply->type == REDIS_REPLY_NIL) return std::optional<TopK>();
+    if (reply->type != REDIS_REPLY_STRING) return Unavailable(location() + ": unexpected HGET reply");
+    GRACE_ASSIGN_OR_RETURN(CacheRecord record,
+                           ParseRecord(std::string_view(reply->str, reply->len), location() + " " + key.Hex()));
+    return std::optional<TopK>(std::move(record.topk));
   }
 
   Status Put(const CacheKey& key, const CacheRecord& record) override {
@@ -59,25 +58,24 @@ class RedisCache final : public L2Cache {
   }
 
   StatusOr<int64_t> Count() override {
-    auto reply = Command({"HLEN", hash_});
-    if (!reply.ok()) return reply.status();
-    return static_cast<int64_t>((*reply)->integer);
+    GRACE_ASSIGN_OR_RETURN(const Reply reply, Command({"HLEN", hash_}));
+    return static_cast<int64_t>(reply->integer);
   }
 
   Status ForEach(const std::function<Status(const CacheRecord&)>& fn) override {
     std::string cursor = "0";
     do {
-      auto reply = Command({"HSCAN", hash_, cursor, "COUNT", "500"});
-      if (!reply.ok()) return reply.status();
-      const redisReply* r = reply->get();
+      GRACE_ASSIGN_OR_RETURN(const Reply reply, Command({"HSCAN", hash_, cursor, "COUNT", "500"}));
+      const redisReply* r = reply.get();
       if (r->type != REDIS_REPLY_ARRAY || r->elements != 2) return Unavailable(location() + ": bad HSCAN reply");
       cursor.assign(r->element[0]->str, r->element[0]->len);
       const redisReply* items = r->element[1];
       for (size_t i = 0; i + 1 < items->elements; i += 2) {
-        auto record = ParseRecord(std::string_view(items->element[i + 1]->str, items->element[i + 1]->len),
-                                  location() + " " + std::string(items->element[i]->str, items->element[i]->len));
-        if (!record.ok()) return record.status();
-        GRACE_RETURN_IF_ERROR(fn(*record));
+        GRACE_ASSIGN_OR_RETURN(
+            const CacheRecord record,
+            ParseRecord(std::string_view(items->element[i + 1]->str, items->element[i + 1]->len),
+                        location() + " " + std::string(items->element[i]->str, items->element[i]->len)));
+        GRACE_RETURN_IF_ERROR(fn(record));
       }
     } while (cursor != "0");
     return Status::Ok();
@@ -109,9 +107,7 @@ class RedisCache final : public L2Cache {
       }
     }
     if (!c) {
-      auto fresh = Connect();
-      if (!fresh.ok()) return fresh.status();
-      c = std::move(*fresh);
+      GRACE_ASSIGN_OR_RETURN(c, Connect());
     }
     std::vector<const char*> argv;
     std::vector<size_t> lens;

@@ -40,6 +40,7 @@ class ReplayBackend final : public Backend {
   // explanations are labelled by the deterministic keyword labeller (as
   // with sim), so a replay stack still takes free-text explanations.
   bool keyword_labeller() const override { return true; }
+  bool answers_locally() const override { return true; }
   std::map<std::string, std::string> Details() const override {
     std::string files;
     for (const auto& f : files_) files += (files.empty() ? "" : ",") + f;
@@ -60,9 +61,8 @@ class ReplayBackend final : public Backend {
         GRACE_RETURN_IF_ERROR(LoadJsonl(file, &jsonl_model));
         continue;
       }
-      auto rows = data::ReadLlmResultsCsv(file);
-      if (!rows.ok()) return rows.status();
-      for (const auto& r : *rows) {
+      GRACE_ASSIGN_OR_RETURN(const auto rows, data::ReadLlmResultsCsv(file));
+      for (const auto& r : rows) {
         Add(r.scene_id, r.action, std::vector<double>(r.probs.begin(), r.probs.end()),
             file + ":" + std::to_string(r.line));
       }

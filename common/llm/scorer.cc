@@ -1,10 +1,8 @@
 #include "common/llm/scorer.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cstdlib>
 #include <numeric>
-#include <thread>
 
 #include <spdlog/spdlog.h>
 
@@ -34,22 +32,10 @@ std::string DefaultL2Spec() {
   return "sqlite:" + dir + "/llm-cache.sqlite";
 }
 
-struct LlmScorer::Item {
-  size_t scene_index;
-  const core::Scene* scene;
-  core::Action action;
-  ActionScore* out;
-  Prompt prompt;  // built only when the backend must be asked
-  std::string cache_text;
-  CacheKey key;
-  bool has_prompt = false;
-};
-
 StatusOr<std::unique_ptr<LlmScorer>> LlmScorer::Create(const ScorerConfig& config,
                                                        std::shared_ptr<prometheus::Registry> registry) {
-  auto backend = MakeBackend(config.backend);
-  if (!backend.ok()) return backend.status();
-  return Create(config, std::move(*backend), std::move(registry));
+  GRACE_ASSIGN_OR_RETURN(auto backend, MakeBackend(config.backend));
+  return Create(config, std::move(backend), std::move(registry));
 }
 
 StatusOr<std::unique_ptr<LlmScorer>> LlmScorer::Create(const ScorerConfig& config, std::unique_ptr<Backend> backend,
@@ -62,11 +48,10 @@ StatusOr<std::unique_ptr<LlmScorer>> LlmScorer::Create(const ScorerConfig& confi
   if (!tmpl.ok()) return tmpl.status().WithContext("--template");
   s->template_ = *tmpl;
   s->template_key_ = s->template_->Key();
-  auto l2 = OpenL2Cache(config.l2.empty() ? DefaultL2Spec() : config.l2);
-  if (!l2.ok()) return l2.status();
+  GRACE_ASSIGN_OR_RETURN(auto l2, OpenL2Cache(config.l2.empty() ? DefaultL2Spec() : config.l2));
   s->metrics_ = std::make_shared<LlmMetrics>(std::move(registry), std::string(s->backend_->kind()));
   s->cache_ = std::make_unique<TopKCache>(config.l1_entries, std::chrono::seconds(config.l1_ttl_seconds),
-                                          std::move(*l2), s->metrics_);
+                                          std::move(l2), s->metrics_);
   s->key_memo_ = std::make_unique<PromptKeyMemo>(
       config.key_memo_scenes < 0 ? (config.l1_entries + 7) / 8 : static_cast<size_t>(config.key_memo_scenes));
   s->loaded_at_unix_ms_ = NowUnixMs();
@@ -75,11 +60,11 @@ StatusOr<std::unique_ptr<LlmScorer>> LlmScorer::Create(const ScorerConfig& confi
 
 StatusOr<std::shared_ptr<const TopK>> LlmScorer::Ask(const Prompt& prompt, std::string_view template_key,
                                                      int choices, const core::Scene* scene, core::Action action,
-                                                     AnswerTier* tier, const std::string* cache_text,
-                                                     const CacheKey* known_key) {
-  BackendQuery q{&prompt, template_ == nullptr ? PromptForm::kQuestion : template_->form, choices, scene, action};
+                                                     AnswerTier* tier, const CallContext& call,
+                                                     const std::string* cache_text, const CacheKey* known_key) {
+  BackendQuery q{&prompt, template_ == nullptr ? PromptForm::kQuestion : template_->form, choices, scene, action, &call};
   if (template_key != template_key_) q.form = PromptForm::kCompletion;  // label prompts end in "{}"
-  auto call = [&]() -> StatusOr<TopK> {
+  auto query = [&]() -> StatusOr<TopK> {
     const auto start = std::chrono::steady_clock::now();
     StatusOr<TopK> r = backend_->Query(q);
     metrics_->BackendRequest(r.status().code(),
@@ -87,51 +72,51 @@ StatusOr<std::shared_ptr<const TopK>> LlmScorer::Ask(const Prompt& prompt, std::
     return r;
   };
   if (!backend_->cacheable()) {
-    auto r = call();
-    if (!r.ok()) return r.status();
+    GRACE_ASSIGN_OR_RETURN(TopK answer, query());
     *tier = AnswerTier::kBackend;
-    return std::make_shared<const TopK>(std::move(*r));
+    return std::make_shared<const TopK>(std::move(answer));
   }
   const std::string own_text = cache_text ? std::string() : prompt.CacheText();
   CacheSubject subject{backend_->model_id(), template_key, cache_text ? *cache_text : own_text,
                        choices == kScoreLetters ? config_.k : choices};
   const CacheKey key = known_key ? *known_key : subject.Key();
-  auto got = cache_->GetOrCompute(subject, key, call);
-  if (!got.ok()) return got.status();
-  *tier = got->tier;
-  return got->topk;
+  GRACE_ASSIGN_OR_RETURN(CachedAnswer got, cache_->GetOrCompute(subject, key, query, call));
+  *tier = got.tier;
+  return got.topk;
 }
 
-Status LlmScorer::Answer(Item& item, bool top_k) {
+Status LlmScorer::Answer(ScoreCall& score, Miss& miss, const CallContext& call) {
+  const core::Scene& scene = score.scenes_[miss.scene];
+  if (Status s = call.Check("before asking about " + Where(score, miss)); !s.ok()) return s;
   // Replay (the one backend that is not cached) answers by scene id and
   // action: it needs no prompt text.
-  if (!item.has_prompt && backend_->cacheable()) {
-    item.prompt = template_->Build(*item.scene, item.action);
-    item.cache_text = item.prompt.CacheText();
-    item.has_prompt = true;
+  if (!miss.has_prompt && backend_->cacheable()) {
+    miss.prompt = template_->Build(scene, miss.action);
+    miss.cache_text = miss.prompt.CacheText();
+    miss.has_prompt = true;
   }
   AnswerTier tier = AnswerTier::kUnspecified;
-  auto topk = Ask(item.prompt, template_key_, kScoreLetters, item.scene, item.action, &tier,
-                  backend_->cacheable() ? &item.cache_text : nullptr, backend_->cacheable() ? &item.key : nullptr);
-  if (!topk.ok()) return topk.status().WithContext(Where(item));
-  return Fill(item, **topk, tier, top_k);
+  auto topk = Ask(miss.prompt, template_key_, kScoreLetters, &scene, miss.action, &tier, call,
+                  backend_->cacheable() ? &miss.cache_text : nullptr, backend_->cacheable() ? &miss.key : nullptr);
+  if (!topk.ok()) return topk.status().WithContext(Where(score, miss));
+  return Fill(score, miss, **topk, tier);
 }
 
-std::string LlmScorer::Where(const Item& item) {
-  return "scenes[" + std::to_string(item.scene_index) + "] ('" + item.scene->id + "') action " +
-         std::string(core::ActionKey(item.action));
+std::string LlmScorer::Where(const ScoreCall& score, const Miss& miss) {
+  return "scenes[" + std::to_string(miss.scene) + "] ('" + score.scenes_[miss.scene].id + "') action " +
+         std::string(core::ActionKey(miss.action));
 }
 
-Status LlmScorer::Fill(Item& item, const TopK& topk, AnswerTier tier, bool top_k) {
+Status LlmScorer::Fill(ScoreCall& score, const Miss& miss, const TopK& topk, AnswerTier tier) {
   auto letters = ReadLetters(topk, kScoreLetters);
-  if (!letters.ok()) return letters.status().WithContext(Where(item));
-  ActionScore& out = *item.out;
-  out.action = item.action;
+  if (!letters.ok()) return letters.status().WithContext(Where(score, miss));
+  ActionScore& out = score.results_[miss.scene].scores[miss.slot];
+  out.action = miss.action;
   out.tier = tier;
   out.expected_score = letters->Expected();
   out.letters.clear();
   out.probability.clear();
-  if (!top_k) return Status::Ok();
+  if (!score.options_.top_k) return Status::Ok();
   std::array<int, kScoreLetters> order;
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(),
@@ -144,75 +129,71 @@ Status LlmScorer::Fill(Item& item, const TopK& topk, AnswerTier tier, bool top_k
   return Status::Ok();
 }
 
-Status LlmScorer::RunParallel(size_t n, const std::function<Status(size_t)>& fn) {
-  // The simulated LLM is a local computation: threads would only cost.
-  const size_t limit = backend_->kind() == "sim" ? 1 : static_cast<size_t>(std::max(1, config_.backend.http.max_concurrency));
-  const size_t workers = std::min<size_t>(n, limit);
-  if (workers <= 1) {
-    for (size_t i = 0; i < n; ++i) GRACE_RETURN_IF_ERROR(fn(i));
-    return Status::Ok();
-  }
-  std::atomic<size_t> next{0};
-  std::atomic<bool> failed{false};
-  std::mutex mu;
-  Status first;
-  size_t first_index = n;
-  auto work = [&] {
-    for (size_t i = next++; i < n && !failed.load(); i = next++) {
-      Status s = fn(i);
-      if (!s.ok()) {
-        std::lock_guard lock(mu);
-        // Report the lowest failing index, so errors do not depend on timing.
-        if (i < first_index) {
-          first = s;
-          first_index = i;
-        }
-        failed = true;
-      }
-    }
-  };
-  std::vector<std::thread> threads;
-  for (size_t w = 1; w < workers; ++w) threads.emplace_back(work);
-  work();
-  for (auto& t : threads) t.join();
-  return first;
+size_t LlmScorer::parallelism() const {
+  // A local computation (sim, replay): threads would only cost.
+  if (backend_->answers_locally()) return 1;
+  return static_cast<size_t>(std::max(1, config_.backend.http.max_concurrency));
+}
+
+bool LlmScorer::misses_block() const {
+  return !backend_->answers_locally() || (backend_->cacheable() && cache_->l2() != nullptr);
 }
 
 StatusOr<std::vector<SceneScores>> LlmScorer::Score(std::span<const core::Scene> scenes,
-                                                    std::span<const core::Action> actions, ScoreOptions options) {
-  std::vector<SceneScores> results(scenes.size());
-  std::vector<Item> misses;  // what the L1 could not answer
+                                                    std::span<const core::Action> actions, ScoreOptions options,
+                                                    const CallContext& call, WorkerPool* pool) {
+  GRACE_ASSIGN_OR_RETURN(ScoreCall score, StartScore(scenes, actions, options));
+  if (!score.complete()) GRACE_RETURN_IF_ERROR(FinishScore(score, call, pool));
+  return std::move(score.results_);
+}
+
+StatusOr<ScoreCall> LlmScorer::StartScore(std::span<const core::Scene> scenes, std::span<const core::Action> actions,
+                                          ScoreOptions options) {
+  if (scenes.empty()) return InvalidArgument("scenes is empty; give at least one scene to score");
+  int64_t items = 0;
+  for (const core::Scene& scene : scenes) {
+    items += actions.empty() ? core::ActionSlotCount(core::KindOf(scene)) : static_cast<int64_t>(actions.size());
+  }
+  if (items > kMaxScoreItems) {
+    return InvalidArgument("request has " + std::to_string(items) + " scene-action pairs, at most " +
+                           std::to_string(kMaxScoreItems) + " per call; split the batch");
+  }
+  ScoreCall score;
+  score.scenes_ = scenes;
+  score.options_ = options;
+  score.results_.resize(scenes.size());
   int64_t l1_hits = 0;
   const bool cacheable = backend_->cacheable();
   for (size_t i = 0; i < scenes.size(); ++i) {
     const core::Scene& scene = scenes[i];
-    results[i].scene_id = scene.id;
+    SceneScores& result = score.results_[i];
+    result.scene_id = scene.id;
     std::vector<core::Action> scene_actions;
     if (actions.empty()) {
       scene_actions = core::SceneActions(core::KindOf(scene), scene.using_circle());
     } else {
       scene_actions.assign(actions.begin(), actions.end());
     }
-    results[i].scores.resize(scene_actions.size());
-    // Cache hits are answered here; only misses are spread over threads.
+    result.scores.resize(scene_actions.size());
+    // Cache hits are answered here; only misses are left for FinishScore.
     ScenePromptKeys keys = cacheable ? key_memo_->Find(scene) : ScenePromptKeys{};
     bool learned = false;
     for (size_t a = 0; a < scene_actions.size(); ++a) {
-      Item item{i, &scene, scene_actions[a], &results[i].scores[a], {}, {}, {}, false};
+      Miss miss{i, a, scene_actions[a], {}, {}, {}, false};
       if (cacheable) {
-        if (keys.Has(item.action)) {
-          item.key = keys.Get(item.action);
+        if (keys.Has(miss.action)) {
+          miss.key = keys.Get(miss.action);
         } else {
-          item.prompt = template_->Build(scene, item.action);
-          item.cache_text = item.prompt.CacheText();
-          item.has_prompt = true;
-          item.key = MakeCacheKey(backend_->model_id(), template_key_, item.cache_text, config_.k);
-          keys.Set(item.action, item.key);
+          miss.prompt = template_->Build(scene, miss.action);
+          miss.cache_text = miss.prompt.CacheText();
+          miss.has_prompt = true;
+          miss.key = MakeCacheKey(backend_->model_id(), template_key_, miss.cache_text, config_.k);
+          keys.Set(miss.action, miss.key);
           learned = true;
         }
-        if (auto hit = cache_->PeekL1Uncounted(item.key)) {
+        if (auto hit = cache_->PeekL1Uncounted(miss.key)) {
           ++l1_hits;
-          Status filled = Fill(item, *hit, AnswerTier::kL1, options.top_k);
+          Status filled = Fill(score, miss, *hit, AnswerTier::kL1);
           if (!filled.ok()) {
             cache_->CountL1Hits(l1_hits);
             return filled;
@@ -220,21 +201,24 @@ StatusOr<std::vector<SceneScores>> LlmScorer::Score(std::span<const core::Scene>
           continue;
         }
       }
-      misses.push_back(std::move(item));
+      score.misses_.push_back(std::move(miss));
     }
     if (learned) key_memo_->Remember(scene, keys);
   }
   cache_->CountL1Hits(l1_hits);
-  if (!cacheable) {
-    // Replay answers are table lookups: no threads needed.
-    for (Item& item : misses) GRACE_RETURN_IF_ERROR(Answer(item, options.top_k));
-    return results;
-  }
-  GRACE_RETURN_IF_ERROR(RunParallel(misses.size(), [&](size_t m) { return Answer(misses[m], options.top_k); }));
-  return results;
+  // Nothing that could block stands between the misses and their answers.
+  if (!score.complete() && !misses_block()) GRACE_RETURN_IF_ERROR(FinishScore(score));
+  return score;
 }
 
-StatusOr<LabelResult> LlmScorer::LabelExplanation(std::string_view text) {
+Status LlmScorer::FinishScore(ScoreCall& score, const CallContext& call, WorkerPool* pool) {
+  GRACE_RETURN_IF_ERROR(ParallelFor(pool, score.misses_.size(), parallelism(),
+                                    [&](size_t m) { return Answer(score, score.misses_[m], call); }));
+  score.misses_.clear();
+  return Status::Ok();
+}
+
+StatusOr<LabelResult> LlmScorer::LabelExplanation(std::string_view text, const CallContext& call, WorkerPool* pool) {
   if (text.find_first_not_of(" \t\r\n") == std::string_view::npos) {
     return InvalidArgument("text is empty; give the explanation to label");
   }
@@ -244,19 +228,18 @@ StatusOr<LabelResult> LlmScorer::LabelExplanation(std::string_view text) {
   }
   if (backend_->keyword_labeller()) return KeywordLabels(text);
   LabelResult result;
-  Status s = RunParallel(core::kCategoryCount, [&](size_t c) -> Status {
+  GRACE_RETURN_IF_ERROR(ParallelFor(pool, core::kCategoryCount, parallelism(), [&](size_t c) -> Status {
     const auto category = static_cast<core::Category>(c);
     const Prompt prompt = LabelPrompt(category, text);
     AnswerTier tier;
-    auto topk = Ask(prompt, kLabelTemplateKey, kLabelLetters, nullptr, core::Action::kUnspecified, &tier);
+    auto topk = Ask(prompt, kLabelTemplateKey, kLabelLetters, nullptr, core::Action::kUnspecified, &tier, call);
     const std::string where = "labelling " + std::string(core::Categories()[c].key);
     if (!topk.ok()) return topk.status().WithContext(where);
     auto letters = ReadLetters(**topk, kLabelLetters);
     if (!letters.ok()) return letters.status().WithContext(where);
     SetLabel(result, category, {letters->probability[0], letters->probability[1], letters->probability[2]});
     return Status::Ok();
-  });
-  if (!s.ok()) return s;
+  }));
   return result;
 }
 

@@ -15,10 +15,12 @@
 #include "common/core/schema.h"
 #include "common/core/status.h"
 #include "common/llm/backend.h"
+#include "common/llm/call_context.h"
 #include "common/llm/labeller.h"
 #include "common/llm/prompt.h"
 #include "common/llm/prompt_key_memo.h"
 #include "common/llm/topk_cache.h"
+#include "common/llm/worker_pool.h"
 
 namespace grace::llm {
 
@@ -59,6 +61,38 @@ struct SceneScores {
   std::vector<ActionScore> scores;
 };
 
+// Largest batch accepted, in scenes x actions.
+inline constexpr int64_t kMaxScoreItems = 100000;
+
+// One Score call in two steps, so that a server answers what needs no
+// blocking work on the thread that received the call and hands only the
+// rest to threads that may block (LlmScorer::StartScore / FinishScore).
+// Refers to the caller's scenes and actions: they must outlive it.
+class ScoreCall {
+ public:
+  // Every action has its answer (or the call failed in StartScore).
+  bool complete() const { return misses_.empty(); }
+  size_t misses() const { return misses_.size(); }
+  std::vector<SceneScores>& results() { return results_; }
+
+ private:
+  friend class LlmScorer;
+  // An action L1 did not answer: results_[scene].scores[slot].
+  struct Miss {
+    size_t scene;
+    size_t slot;
+    core::Action action;
+    Prompt prompt;  // built only when the backend must be asked
+    std::string cache_text;
+    CacheKey key;
+    bool has_prompt = false;
+  };
+  std::span<const core::Scene> scenes_;
+  ScoreOptions options_;
+  std::vector<SceneScores> results_;
+  std::vector<Miss> misses_;
+};
+
 struct ModelDescription {
   std::string backend;
   std::string model_id;
@@ -78,14 +112,30 @@ class LlmScorer {
   static StatusOr<std::unique_ptr<LlmScorer>> Create(const ScorerConfig& config, std::unique_ptr<Backend> backend,
                                                      std::shared_ptr<prometheus::Registry> registry = nullptr);
 
-  // Scenes must already be validated. Empty `actions` = every action of
-  // each scene (8 for MANNERS-DB scenes, 9 when the scene has a robot). The
-  // first failure fails the call; its message names scenes[i] and the action.
+  // Each scene must already be valid (api::SceneFromProto). Empty
+  // `actions` = every action of each scene (8 for MANNERS-DB scenes, 9 when
+  // the scene has a robot). The first failure fails the call; its message
+  // names scenes[i] and the action. Score = StartScore + FinishScore.
   StatusOr<std::vector<SceneScores>> Score(std::span<const core::Scene> scenes, std::span<const core::Action> actions,
-                                           ScoreOptions options = {});
+                                           ScoreOptions options = {}, const CallContext& call = {},
+                                           WorkerPool* pool = nullptr);
+  // Checks the batch (at least one scene, at most kMaxScoreItems
+  // scene-action pairs: INVALID_ARGUMENT) and answers every action that
+  // needs no blocking work: L1 hits, and all of them when the backend
+  // answers in memory with no L2 to consult (replay; sim without L2).
+  StatusOr<ScoreCall> StartScore(std::span<const core::Scene> scenes, std::span<const core::Action> actions,
+                                 ScoreOptions options = {});
+  // Answers the rest (L2, then the backend, one query per key however many
+  // calls ask), for `call`: stops at its deadline or cancellation. Up to
+  // --backend-max-concurrency actions at once, on this thread and idle
+  // threads of `pool` (null: threads started for this call).
+  Status FinishScore(ScoreCall& score, const CallContext& call = {}, WorkerPool* pool = nullptr);
 
   // Free text -> 7 labels; empty text is INVALID_ARGUMENT.
-  StatusOr<LabelResult> LabelExplanation(std::string_view text);
+  StatusOr<LabelResult> LabelExplanation(std::string_view text, const CallContext& call = {},
+                                         WorkerPool* pool = nullptr);
+  // Labels come from the keyword labeller: no backend, nothing blocks.
+  bool labels_locally() const { return backend_->keyword_labeller(); }
 
   ModelDescription Describe() const;
   CacheCounters CacheStats() { return cache_->Counters(); }
@@ -95,18 +145,20 @@ class LlmScorer {
   bool simulated() const { return backend_->simulated(); }
 
  private:
+  using Miss = ScoreCall::Miss;
   LlmScorer() = default;
-  struct Item;
-  Status Answer(Item& item, bool top_k);
-  Status Fill(Item& item, const TopK& topk, AnswerTier tier, bool top_k);
-  static std::string Where(const Item& item);
+  Status Answer(ScoreCall& score, Miss& miss, const CallContext& call);
+  Status Fill(ScoreCall& score, const Miss& miss, const TopK& topk, AnswerTier tier);
+  static std::string Where(const ScoreCall& score, const Miss& miss);
   // cache_text / known_key: already computed by the caller, or null.
   StatusOr<std::shared_ptr<const TopK>> Ask(const Prompt& prompt, std::string_view template_key, int choices,
                                             const core::Scene* scene, core::Action action, AnswerTier* tier,
-                                            const std::string* cache_text = nullptr,
+                                            const CallContext& call, const std::string* cache_text = nullptr,
                                             const CacheKey* known_key = nullptr);
-  // Runs fn(i) for i in [0, n), up to max_parallel at once.
-  Status RunParallel(size_t n, const std::function<Status(size_t)>& fn);
+  // Backend queries one call may have in flight at once.
+  size_t parallelism() const;
+  // Whether answering a miss can block (L2 I/O, HTTP).
+  bool misses_block() const;
 
   ScorerConfig config_;
   std::unique_ptr<Backend> backend_;

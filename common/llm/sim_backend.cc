@@ -15,6 +15,7 @@ class SimBackend final : public Backend {
   const std::string& model_id() const override { return model_id_; }
   bool simulated() const override { return true; }
   bool keyword_labeller() const override { return true; }
+  bool answers_locally() const override { return true; }
   // Robot-aware, so that scenes differing only in robot get different keys.
   std::string_view default_template() const override { return "manners-plus"; }
   std::map<std::string, std::string> Details() const override {
@@ -47,14 +48,6 @@ StatusOr<std::unique_ptr<Backend>> MakeSimBackend(const BackendConfig& config) {
   }
   std::string id = config.model_id.empty() ? "sim:" + std::string(preset->name) : config.model_id;
   return std::unique_ptr<Backend>(std::make_unique<SimBackend>(preset, std::move(id)));
-}
-
-StatusOr<std::unique_ptr<Backend>> MakeBackend(const BackendConfig& config) {
-  if (config.kind == "sim") return MakeSimBackend(config);
-  if (config.kind == "replay") return MakeReplayBackend(config);
-  if (config.kind == "openai-chat") return MakeOpenAiBackend(config, true);
-  if (config.kind == "openai-completions") return MakeOpenAiBackend(config, false);
-  return InvalidArgument("--backend '" + config.kind + "' is not one of sim, replay, openai-chat, openai-completions");
 }
 
 }  // namespace grace::llm

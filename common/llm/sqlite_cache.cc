@@ -81,8 +81,8 @@ class SqliteCache final : public L2Cache {
                           static_cast<size_t>(sqlite3_column_bytes(get_, 0)));
     auto topk = ParseTopK(json, path_ + " key " + hex);
     sqlite3_reset(get_);
-    if (!topk.ok()) return topk.status();
-    return std::optional<TopK>(std::move(*topk));
+    GRACE_ASSIGN_OR_RETURN(TopK parsed, std::move(topk));
+    return std::optional<TopK>(std::move(parsed));
   }
 
   Status Put(const CacheKey& key, const CacheRecord& r) override {

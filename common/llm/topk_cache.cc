@@ -1,6 +1,7 @@
 #include "common/llm/topk_cache.h"
 
 #include <chrono>
+#include <optional>
 
 #include <spdlog/spdlog.h>
 
@@ -52,28 +53,59 @@ void TopKCache::CountL1Hits(int64_t hits) {
 }
 
 StatusOr<CachedAnswer> TopKCache::GetOrCompute(const CacheSubject& subject, const CacheKey& key,
-                                               const std::function<StatusOr<TopK>()>& compute) {
+                                               const std::function<StatusOr<TopK>()>& compute,
+                                               const CallContext& call) {
   if (auto v = PeekL1(key)) return CachedAnswer{std::move(v), AnswerTier::kL1};
   metrics_->Lookup(Tier::kL1, LookupResult::kMiss);
-
-  std::promise<StatusOr<CachedAnswer>> promise;
-  {
-    std::unique_lock lock(flights_mu_);
-    auto it = flights_.find(key);
-    if (it != flights_.end()) {
-      Flight flight = it->second;
-      lock.unlock();
-      coalesced_.fetch_add(1, std::memory_order_relaxed);
-      metrics_->Lookup(Tier::kSingleFlight, LookupResult::kCoalesced);
-      return flight.get();
+  bool counted = false;
+  for (;;) {
+    std::promise<FlightResult> promise;
+    std::optional<Flight> joined;
+    {
+      std::lock_guard lock(flights_mu_);
+      auto it = flights_.find(key);
+      if (it != flights_.end()) {
+        joined = it->second;
+      } else {
+        flights_.emplace(key, promise.get_future().share());
+      }
     }
-    flights_.emplace(key, promise.get_future().share());
+    if (joined) {
+      if (!counted) {
+        counted = true;
+        coalesced_.fetch_add(1, std::memory_order_relaxed);
+        metrics_->Lookup(Tier::kSingleFlight, LookupResult::kCoalesced);
+      }
+      GRACE_RETURN_IF_ERROR(Await(*joined, call));
+      const FlightResult& flight = joined->get();
+      // The leader's call ended before it had an answer: ask again (lead,
+      // or join a newer flight), since this call still has time.
+      if (flight.leader_gave_up) continue;
+      return flight.answer;
+    }
+    StatusOr<CachedAnswer> result = Lead(subject, key, compute);
+    {
+      // Erased before the waiters wake, so that one asking again does not
+      // find this flight. A new caller finds the answer in L1 (Lead put it
+      // there) or, after a failure, asks again as it would have anyway.
+      std::lock_guard lock(flights_mu_);
+      flights_.erase(key);
+    }
+    promise.set_value({result, !result.ok() && (call.cancelled() || call.expired())});
+    return result;
   }
-  StatusOr<CachedAnswer> result = Lead(subject, key, compute);
-  promise.set_value(result);
-  std::lock_guard lock(flights_mu_);
-  flights_.erase(key);
-  return result;
+}
+
+Status TopKCache::Await(const Flight& flight, const CallContext& call) {
+  if (!call.bounded()) {
+    flight.wait();
+    return Status::Ok();
+  }
+  // In slices, to see a cancellation; never past the call's deadline.
+  while (flight.wait_for(call.Bound(kCancelPollInterval)) != std::future_status::ready) {
+    GRACE_RETURN_IF_ERROR(call.Check("while waiting for the same question asked by another call (single flight)"));
+  }
+  return Status::Ok();
 }
 
 StatusOr<CachedAnswer> TopKCache::Lead(const CacheSubject& subject, const CacheKey& key,
@@ -100,9 +132,8 @@ StatusOr<CachedAnswer> TopKCache::Lead(const CacheSubject& subject, const CacheK
     }
   }
   misses_.fetch_add(1, std::memory_order_relaxed);
-  StatusOr<TopK> computed = compute();
-  if (!computed.ok()) return computed.status();  // never cached
-  auto value = std::make_shared<const TopK>(std::move(*computed));
+  GRACE_ASSIGN_OR_RETURN(TopK computed, compute());  // a failure is never cached
+  auto value = std::make_shared<const TopK>(std::move(computed));
   l1_.Put(key, value);
   if (l2_) {
     CacheRecord record{std::string(subject.model_id), std::string(subject.template_key), subject.k,

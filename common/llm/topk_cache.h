@@ -1,7 +1,9 @@
 // The tiered top-k cache: L1 (in-process LRU) in front of an optional L2
 // (SQLite or Redis), with single flight: concurrent misses on one key make
 // exactly one backend call and share its answer. Failed answers are never
-// stored.
+// stored. A waiter waits at most until its own call's deadline; when the
+// call that asked gave up (its deadline passed or it was cancelled), the
+// waiters still in time ask again instead of sharing that failure.
 #pragma once
 
 #include <atomic>
@@ -14,6 +16,7 @@
 
 #include "common/core/status.h"
 #include "common/llm/cache_key.h"
+#include "common/llm/call_context.h"
 #include "common/llm/l1_cache.h"
 #include "common/llm/l2_cache.h"
 #include "common/llm/metrics.h"
@@ -65,8 +68,9 @@ class TopKCache {
   void CountL1Hits(int64_t hits);
 
   // L1, then L2, then compute() once per key however many callers wait.
+  // compute() works for `call` (it is the leader's call).
   StatusOr<CachedAnswer> GetOrCompute(const CacheSubject& subject, const CacheKey& key,
-                                      const std::function<StatusOr<TopK>()>& compute);
+                                      const std::function<StatusOr<TopK>()>& compute, const CallContext& call = {});
 
   // Stores a record in L2 (and L1): cache import.
   Status Put(const CacheRecord& record);
@@ -75,9 +79,15 @@ class TopKCache {
   L2Cache* l2() { return l2_.get(); }
 
  private:
-  using Flight = std::shared_future<StatusOr<CachedAnswer>>;
+  struct FlightResult {
+    StatusOr<CachedAnswer> answer;
+    bool leader_gave_up = false;  // failed because the leader's call ended
+  };
+  using Flight = std::shared_future<FlightResult>;
   StatusOr<CachedAnswer> Lead(const CacheSubject& subject, const CacheKey& key,
                               const std::function<StatusOr<TopK>()>& compute);
+  // Waits for flight to finish, at most until call's deadline.
+  static Status Await(const Flight& flight, const CallContext& call);
 
   L1Cache l1_;
   std::unique_ptr<L2Cache> l2_;

@@ -2,7 +2,7 @@
 
 namespace grace::services::llm {
 
-void AddLlmFlags(CLI::App& app, grace::llm::ScorerConfig& c) {
+void AddLlmFlags(CLI::App& app, grace::llm::ScorerConfig& c, LlmServiceOptions& service) {
   auto& b = c.backend;
   app.add_option("--backend", b.kind, "sim | replay | openai-chat | openai-completions")
       ->envname("GRACE_BACKEND")
@@ -60,6 +60,17 @@ void AddLlmFlags(CLI::App& app, grace::llm::ScorerConfig& c) {
       ->capture_default_str();
   app.add_option("--backend-backoff-ms", b.http.backoff_initial_ms, "First retry's backoff cap (doubles per retry)")
       ->envname("GRACE_BACKEND_BACKOFF_MS")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--worker-threads", service.worker_threads,
+                 "Threads for the work that may block (L2 lookups, backend HTTP); cache hits are answered without "
+                 "them. Keep at least --backend-max-concurrency")
+      ->envname("GRACE_WORKER_THREADS")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  app.add_option("--max-queued-calls", service.max_queued_calls,
+                 "Calls that may wait for a worker thread; beyond, RESOURCE_EXHAUSTED at once")
+      ->envname("GRACE_MAX_QUEUED_CALLS")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
 }

@@ -4,9 +4,10 @@
 #include <CLI/CLI.hpp>
 
 #include "common/llm/scorer.h"
+#include "services/llm/llm_service.h"
 
 namespace grace::services::llm {
 
-void AddLlmFlags(CLI::App& app, grace::llm::ScorerConfig& config);
+void AddLlmFlags(CLI::App& app, grace::llm::ScorerConfig& config, LlmServiceOptions& service);
 
 }  // namespace grace::services::llm

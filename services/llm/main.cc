@@ -16,7 +16,8 @@ int main(int argc, char** argv) {
   grace::rpc::ServerOptions options;
   grace::rpc::AddServerFlags(app, options, 7102, 9102);
   grace::llm::ScorerConfig config;
-  grace::services::llm::AddLlmFlags(app, config);
+  grace::services::llm::LlmServiceOptions service_options;
+  grace::services::llm::AddLlmFlags(app, config, service_options);
   CLI11_PARSE(app, argc, argv);
   grace::rpc::SetupLogging("grace-llm", options.log_level);
 
@@ -30,7 +31,9 @@ int main(int argc, char** argv) {
   spdlog::info("backend {} model {} template {}{} cache L2 {}", model.backend, model.model_id, model.template_key,
                model.simulated ? " (SIMULATED)" : "", model.details.at("cache_l2"));
   server.metrics().SetModelInfo(model.model_id);
-  grace::services::llm::LlmService service(scorer->get());
+  grace::services::llm::LlmService service(scorer->get(), service_options, server.metrics().registry());
+  spdlog::info("worker pool: {} threads (--worker-threads), up to {} calls queued (--max-queued-calls)",
+               service.pool().threads(), service_options.max_queued_calls);
   server.AddService(&service);
   if (auto s = server.Start(); !s.ok()) {
     spdlog::critical("{}", s.message());

@@ -4,3 +4,4 @@ grace_add_test(llm_openai_backend_test SOURCES openai_backend_test.cc LIBS grace
 grace_add_test(llm_cache_test SOURCES cache_test.cc LIBS grace_llm)
 grace_add_test(llm_labeller_test SOURCES labeller_test.cc LIBS grace_llm grace_data)
 grace_add_test(llm_prompt_key_memo_test SOURCES prompt_key_memo_test.cc LIBS grace_llm grace_data)
+grace_add_test(llm_worker_pool_test SOURCES worker_pool_test.cc LIBS grace_llm)

@@ -128,6 +128,76 @@ TEST_F(OpenAiBackendTest, SlowAnswerTimesOutAfterRetries) {
   EXPECT_EQ(server_.requests(), 2);
 }
 
+double MsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+// The call's deadline, shorter than --backend-timeout-ms, ends the attempt
+// (the server sees its connection closed) and leaves no time for a retry.
+TEST_F(OpenAiBackendTest, CallDeadlineBoundsTheAttemptAndStopsRetrying) {
+  server_.set_slow_ms(30000);
+  server_.SetMode(Mode::kSlow);
+  auto b = Make(true);  // 2 s per attempt, 2 retries
+  const PromptTemplate* t = *FindPromptTemplate("chat-letter");
+  prompt_ = t->Build(scene_, core::Action::kCarryDrinks);
+  const CallContext call = CallContext::WithTimeout(std::chrono::milliseconds(300));
+  const auto start = std::chrono::steady_clock::now();
+  auto r = b->Query({&prompt_, t->form, kScoreLetters, &scene_, core::Action::kCarryDrinks, &call});
+  const double ms = MsSince(start);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kDeadlineExceeded);
+  EXPECT_THAT(r.status().message(), HasSubstr("at the call's deadline"));
+  EXPECT_GE(ms, 290);
+  EXPECT_LT(ms, 600);
+  EXPECT_EQ(server_.requests(), 1);
+  for (int i = 0; i < 100 && server_.abandoned() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(server_.abandoned(), 1);
+}
+
+// A call cancelled while its request is in flight stops the transfer within
+// a poll interval and is not retried.
+TEST_F(OpenAiBackendTest, CancelledCallStopsTheTransfer) {
+  server_.set_slow_ms(30000);
+  server_.SetMode(Mode::kSlow);
+  auto b = Make(true);
+  const PromptTemplate* t = *FindPromptTemplate("chat-letter");
+  prompt_ = t->Build(scene_, core::Action::kCarryDrinks);
+  auto flag = std::make_shared<std::atomic<bool>>(false);
+  const CallContext call(CallContext::Clock::time_point::max(), flag);
+  std::thread canceller([&] {
+    while (server_.requests() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    *flag = true;
+  });
+  auto r = b->Query({&prompt_, t->form, kScoreLetters, &scene_, core::Action::kCarryDrinks, &call});
+  const auto returned = std::chrono::steady_clock::now();
+  canceller.join();
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kCancelled);
+  EXPECT_THAT(r.status().message(), HasSubstr("cancelled during backend POST"));
+  EXPECT_EQ(server_.requests(), 1);
+  for (int i = 0; i < 100 && server_.abandoned() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(server_.abandoned(), 1);
+  EXPECT_LT(MsSince(returned), 1000);
+}
+
+// A retry whose backoff would end after the deadline is not made.
+TEST_F(OpenAiBackendTest, NoRetryThatCannotFinishBeforeTheDeadline) {
+  server_.set_retry_after("1");
+  server_.SetMode(Mode::kTooManyRequests);
+  auto b = Make(true);
+  const PromptTemplate* t = *FindPromptTemplate("chat-letter");
+  prompt_ = t->Build(scene_, core::Action::kCarryDrinks);
+  const CallContext call = CallContext::WithTimeout(std::chrono::milliseconds(500));
+  const auto start = std::chrono::steady_clock::now();
+  auto r = b->Query({&prompt_, t->form, kScoreLetters, &scene_, core::Action::kCarryDrinks, &call});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kResourceExhausted);
+  EXPECT_THAT(r.status().message(), HasSubstr("no retry: the call's deadline"));
+  EXPECT_EQ(server_.requests(), 1);
+  EXPECT_LT(MsSince(start), 300);
+}
+
 TEST_F(OpenAiBackendTest, SlowOnceThenRetrySucceeds) {
   server_.set_slow_ms(600);
   server_.SetMode(Mode::kSlow, 1);

@@ -2,8 +2,14 @@
 
 #include <httplib.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <functional>
 
 #include <nlohmann/json.hpp>
@@ -30,6 +36,36 @@ std::string TokenForm(int letter) {
   return buf;
 }
 
+int PortOf(const sockaddr_storage& a) {
+  if (a.ss_family == AF_INET) return ntohs(reinterpret_cast<const sockaddr_in&>(a).sin_port);
+  if (a.ss_family == AF_INET6) return ntohs(reinterpret_cast<const sockaddr_in6&>(a).sin6_port);
+  return -1;
+}
+
+// The accepted socket of a request, found by its two ports: cpp-httplib
+// 0.11 does not give handlers their socket. -1 when not found.
+int FindSocket(int local_port, int remote_port) {
+  std::error_code ec;
+  for (std::filesystem::directory_iterator it("/proc/self/fd", ec), end; !ec && it != end; it.increment(ec)) {
+    const int fd = std::atoi(it->path().filename().c_str());
+    sockaddr_storage a{};
+    socklen_t len = sizeof a;
+    if (getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) != 0 || PortOf(a) != local_port) continue;
+    len = sizeof a;
+    if (getpeername(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0 && PortOf(a) == remote_port) return fd;
+  }
+  return -1;
+}
+
+// The client has closed its end (FIN or reset). While a request waits for
+// its answer the client sends nothing else, so any end of stream means it
+// went away.
+bool PeerClosed(int fd) {
+  char c;
+  const ssize_t n = recv(fd, &c, 1, MSG_PEEK | MSG_DONTWAIT);
+  return n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR);
+}
+
 }  // namespace
 
 FakeOpenAiServer::FakeOpenAiServer() : server_(std::make_unique<httplib::Server>()) {}
@@ -44,8 +80,8 @@ int FakeOpenAiServer::Start() {
   auto handler = [this](const httplib::Request& req, httplib::Response& res) {
     int status = 200;
     std::string content_type = "application/json", body, retry_after;
-    Handle(req.path, req.body, req.get_header_value("Authorization"), req.remote_port, &status, &content_type,
-           &body, &retry_after);
+    Handle(req.path, req.body, req.get_header_value("Authorization"), req.local_port, req.remote_port, &status,
+           &content_type, &body, &retry_after);
     res.status = status;
     if (!retry_after.empty()) res.set_header("Retry-After", retry_after);
     res.set_content(body, content_type.c_str());
@@ -60,6 +96,7 @@ int FakeOpenAiServer::Start() {
 
 void FakeOpenAiServer::Stop() {
   if (thread_.joinable()) {
+    stopping_ = true;
     server_->stop();
     thread_.join();
   }
@@ -96,8 +133,23 @@ std::string FakeOpenAiServer::last_authorization() const {
   return last_auth_;
 }
 
+void FakeOpenAiServer::SlowAnswer(int local_port, int remote_port) {
+  const auto start = std::chrono::steady_clock::now();
+  const auto until = start + std::chrono::milliseconds(slow_ms_.load());
+  const int fd = FindSocket(local_port, remote_port);
+  while (std::chrono::steady_clock::now() < until && !stopping_) {
+    if (fd >= 0 && PeerClosed(fd)) {
+      ++abandoned_;
+      last_abandoned_after_ms_ = static_cast<int>(
+          std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - start).count());
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
 void FakeOpenAiServer::Handle(const std::string& path, const std::string& body, const std::string& auth,
-                              int remote_port, int* status, std::string* content_type, std::string* out,
+                              int local_port, int remote_port, int* status, std::string* content_type, std::string* out,
                               std::string* retry_after) {
   const int now = ++in_flight_;
   int seen = max_in_flight_.load();
@@ -120,7 +172,7 @@ void FakeOpenAiServer::Handle(const std::string& path, const std::string& body, 
 
   switch (mode) {
     case Mode::kSlow:
-      std::this_thread::sleep_for(std::chrono::milliseconds(slow_ms_.load()));
+      SlowAnswer(local_port, remote_port);
       break;
     case Mode::kTooManyRequests:
       *status = 429;

@@ -3,7 +3,9 @@
 // logprobs and the davinci echo method) with letter probabilities from a
 // table, and can misbehave on purpose: slow answers, 429 with Retry-After,
 // 500, malformed JSON, no logprobs, the wrong content type, or answers with
-// no letter at all.
+// no letter at all. A slow answer watches its connection: when the client
+// closes it (a timeout, a cancelled call), the server notes how long after
+// the request that was and stops waiting.
 #pragma once
 
 #include <array>
@@ -26,7 +28,7 @@ class FakeOpenAiServer {
  public:
   enum class Mode {
     kOk,
-    kSlow,             // waits slow_ms, then answers normally
+    kSlow,             // waits slow_ms (or until the client hangs up), then answers normally
     kTooManyRequests,  // 429 with Retry-After: retry_after
     kServerError,      // 500
     kMalformedJson,    // 200, application/json, not JSON
@@ -59,14 +61,20 @@ class FakeOpenAiServer {
   std::array<double, 5> AnswerFor(const std::string& prompt) const;
 
   int requests() const { return requests_.load(); }
+  // Slow requests whose client closed the connection before the answer,
+  // and how long after its arrival the last of them saw it (-1: none yet).
+  int abandoned() const { return abandoned_.load(); }
+  int last_abandoned_after_ms() const { return last_abandoned_after_ms_.load(); }
   int max_in_flight() const { return max_in_flight_.load(); }
   // Distinct client ports seen: connections opened.
   int connections() const;
   std::string last_authorization() const;
 
  private:
-  void Handle(const std::string& path, const std::string& body, const std::string& auth, int remote_port,
-              int* status, std::string* content_type, std::string* out, std::string* retry_after);
+  void Handle(const std::string& path, const std::string& body, const std::string& auth, int local_port,
+              int remote_port, int* status, std::string* content_type, std::string* out, std::string* retry_after);
+  // Sleeps slow_ms unless the client closes the connection first.
+  void SlowAnswer(int local_port, int remote_port);
 
   std::unique_ptr<httplib::Server> server_;
   std::thread thread_;
@@ -82,6 +90,9 @@ class FakeOpenAiServer {
   std::atomic<int> requests_{0};
   std::atomic<int> in_flight_{0};
   std::atomic<int> max_in_flight_{0};
+  std::atomic<int> abandoned_{0};
+  std::atomic<int> last_abandoned_after_ms_{-1};
+  std::atomic<bool> stopping_{false};
 };
 
 }  // namespace grace::testing

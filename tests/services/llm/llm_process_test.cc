@@ -1,5 +1,6 @@
-// grace-llm as real processes: two replicas sharing a real redis-server, and
-// a corrupt SQLite file refused at start.
+// grace-llm as real processes: two replicas sharing a real redis-server, a
+// corrupt SQLite file refused at start, and the caller's deadline and
+// cancellation reaching the backend's HTTP connection.
 #include <fcntl.h>
 
 #include <filesystem>
@@ -50,6 +51,129 @@ bool RedisAnswers(int port) {
 std::unique_ptr<grace::v1::LlmService::Stub> Connect(int port) {
   return grace::v1::LlmService::NewStub(
       grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
+}
+
+// The threads of a process (/proc/PID/status), -1 when unreadable.
+int ThreadCount(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("Threads:", 0) == 0) return std::stoi(line.substr(8));
+  }
+  return -1;
+}
+
+template <typename Pred>
+bool WaitFor(Pred pred, std::chrono::milliseconds limit) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (!pred()) {
+    if (std::chrono::steady_clock::now() > end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return true;
+}
+
+double MsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+// grace-llm on the OpenAI-compatible test server, no L2, and a first call
+// answered so that the threads serving needs exist; then the backend
+// answers only after 30 s.
+class SlowBackendTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_EQ(access(kGraceLlm.c_str(), X_OK), 0) << kGraceLlm << " not built";
+    backend_.Start();
+    const std::string port_file = Temp("slow.port");
+    std::filesystem::remove(port_file);
+    llm_ = std::make_unique<ChildProcess>(
+        std::vector<std::string>{kGraceLlm, "--listen", "127.0.0.1:0", "--metrics-listen", "127.0.0.1:0",
+                                 "--port-file", port_file, "--backend", "openai-chat", "--base-url",
+                                 backend_.base_url(), "--model-id", "slow-model", "--cache-l2", "none"},
+        Temp("slow.log"));
+    const int port = ReadGrpcPort(port_file, std::chrono::seconds(20));
+    ASSERT_GT(port, 0) << llm_->Log();
+    stub_ = Connect(port);
+    grace::v1::ScoreResponse resp;
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->Score(&ctx, Request("warm-up", false), &resp).ok()) << llm_->Log();
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    baseline_threads_ = ThreadCount(llm_->pid());
+    ASSERT_GT(baseline_threads_, 0);
+    backend_.set_slow_ms(30000);
+    backend_.SetMode(FakeOpenAiServer::Mode::kSlow);
+  }
+
+  // One action (one HTTP request) unless every action is asked for.
+  static grace::v1::ScoreRequest Request(const std::string& id, bool one_action = true) {
+    grace::v1::ScoreRequest req;
+    api::SceneToProto(data::GenerateScene(std::hash<std::string>{}(id), id, core::Robot::kPepper), req.add_scenes());
+    if (one_action) req.add_actions(grace::v1::ACTION_CARRY_DRINKS);
+    return req;
+  }
+
+  void ExpectThreadsBackToBaseline() {
+    EXPECT_TRUE(WaitFor([&] { return ThreadCount(llm_->pid()) <= baseline_threads_; }, std::chrono::seconds(3)))
+        << "threads: " << ThreadCount(llm_->pid()) << ", before the call: " << baseline_threads_;
+    RecordProperty("threads_before", baseline_threads_);
+    RecordProperty("threads_after", ThreadCount(llm_->pid()));
+  }
+
+  FakeOpenAiServer backend_;
+  std::unique_ptr<ChildProcess> llm_;
+  std::unique_ptr<grace::v1::LlmService::Stub> stub_;
+  int baseline_threads_ = 0;
+};
+
+TEST_F(SlowBackendTest, DeadlineEndsTheCallAndClosesTheBackendConnection) {
+  const int before = backend_.requests();
+  const auto start = std::chrono::steady_clock::now();
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(500));
+  grace::v1::ScoreResponse resp;
+  const auto status = stub_->Score(&ctx, Request("deadline"), &resp);
+  const double call_ms = MsSince(start);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << status.error_message();
+  EXPECT_LT(call_ms, 700);
+  RecordProperty("call_ms", static_cast<int>(call_ms));
+  EXPECT_EQ(backend_.requests(), before + 1);
+  // grace-llm gave the HTTP attempt only what was left of the 500 ms: the
+  // server sees the connection closed then, not after --backend-timeout-ms.
+  ASSERT_TRUE(WaitFor([&] { return backend_.abandoned() == 1; }, std::chrono::seconds(2))) << llm_->Log();
+  EXPECT_LT(backend_.last_abandoned_after_ms(), 1000);
+  EXPECT_GE(backend_.last_abandoned_after_ms(), 300);
+  RecordProperty("backend_saw_close_after_ms", backend_.last_abandoned_after_ms());
+  ExpectThreadsBackToBaseline();
+}
+
+TEST_F(SlowBackendTest, CancelledCallStopsItsBackendRequest) {
+  const int before = backend_.requests();
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  grpc::Status status;
+  std::thread caller([&] {
+    grace::v1::ScoreResponse resp;
+    status = stub_->Score(&ctx, Request("cancelled"), &resp);
+  });
+  ASSERT_TRUE(WaitFor([&] { return backend_.requests() == before + 1; }, std::chrono::seconds(5)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const auto cancelled_at = std::chrono::steady_clock::now();
+  ctx.TryCancel();
+  caller.join();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::CANCELLED) << status.error_message();
+  ASSERT_TRUE(WaitFor([&] { return backend_.abandoned() == 1; }, std::chrono::seconds(2))) << llm_->Log();
+  EXPECT_LT(MsSince(cancelled_at), 1000);
+  RecordProperty("backend_saw_close_after_cancel_ms", static_cast<int>(MsSince(cancelled_at)));
+  EXPECT_EQ(backend_.requests(), before + 1);  // not retried
+  ExpectThreadsBackToBaseline();
+  // The service goes on: once the backend answers, the same scene is scored.
+  backend_.SetMode(FakeOpenAiServer::Mode::kOk);
+  grpc::ClientContext again;
+  grace::v1::ScoreResponse resp;
+  const auto ok = stub_->Score(&again, Request("cancelled"), &resp);
+  ASSERT_TRUE(ok.ok()) << ok.error_message();
+  EXPECT_EQ(resp.results(0).scores(0).cache_tier(), grace::v1::CACHE_TIER_BACKEND);
 }
 
 TEST(LlmProcessTest, TwoReplicasShareTheRedisCache) {

@@ -32,7 +32,8 @@ const std::string kDataDir = GRACE_MANNERSDB_DIR;
 // One service on a loopback port with its own channel.
 class Running {
  public:
-  explicit Running(std::unique_ptr<LlmScorer> scorer) : scorer_(std::move(scorer)), service_(scorer_.get()) {
+  explicit Running(std::unique_ptr<LlmScorer> scorer, LlmServiceOptions options = {})
+      : scorer_(std::move(scorer)), service_(scorer_.get(), options) {
     grpc::ServerBuilder b;
     int port = 0;
     b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
@@ -43,9 +44,10 @@ class Running {
   }
   ~Running() { server_->Shutdown(std::chrono::system_clock::now()); }
 
-  grpc::Status Score(const grace::v1::ScoreRequest& req, grace::v1::ScoreResponse* resp) {
+  grpc::Status Score(const grace::v1::ScoreRequest& req, grace::v1::ScoreResponse* resp,
+                     std::chrono::milliseconds deadline = std::chrono::seconds(30)) {
     grpc::ClientContext ctx;
-    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+    ctx.set_deadline(std::chrono::system_clock::now() + deadline);
     return stub_->Score(&ctx, req, resp);
   }
   grace::v1::CacheStats Stats() {
@@ -56,6 +58,7 @@ class Running {
   }
   grace::v1::LlmService::Stub& stub() { return *stub_; }
   LlmScorer& scorer() { return *scorer_; }
+  const LlmService& service() const { return service_; }
 
  private:
   std::unique_ptr<LlmScorer> scorer_;
@@ -439,6 +442,123 @@ TEST_P(ReplayTest, ReproducesExpectedScoresAndPublishedRmse) {
   auto s = svc.Score(miss, &resp);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
   EXPECT_THAT(s.error_message(), HasSubstr("scene 'scene-99' action carry_drinks"));
+}
+
+// Polls until pred() holds, at most `limit`; whether it did.
+template <typename Pred>
+bool WaitFor(Pred pred, std::chrono::milliseconds limit) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (!pred()) {
+    if (std::chrono::steady_clock::now() > end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return true;
+}
+
+double MsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+grace::v1::ScoreRequest OneAction(uint64_t seed) {
+  auto req = RequestFor({Scene(seed)});
+  req.add_actions(grace::v1::ACTION_CARRY_DRINKS);
+  return req;
+}
+
+// A call that joins another call's backend query waits only until its own
+// deadline, and its worker is free again at once; the first call still
+// gets the answer, with one backend request for both.
+TEST(LlmServiceTest, SingleFlightWaiterStopsAtItsOwnDeadline) {
+  FakeOpenAiServer server;
+  server.Start();
+  server.set_slow_ms(1200);
+  server.SetMode(Mode::kSlow);
+  Running svc(MakeScorer(FakeConfig(server)));
+  const auto req = OneAction(51);
+  grpc::Status leader;
+  std::thread first([&] {
+    grace::v1::ScoreResponse r;
+    leader = svc.Score(req, &r);
+  });
+  ASSERT_TRUE(WaitFor([&] { return server.requests() == 1; }, std::chrono::seconds(5)));
+  const auto start = std::chrono::steady_clock::now();
+  grace::v1::ScoreResponse resp;
+  const auto waiter = svc.Score(req, &resp, std::chrono::milliseconds(200));
+  EXPECT_EQ(waiter.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << waiter.error_message();
+  // The waiter's worker thread is released (only the first call's remains).
+  EXPECT_TRUE(WaitFor([&] { return svc.service().pool().busy() == 1; }, std::chrono::milliseconds(300)))
+      << "busy workers: " << svc.service().pool().busy() << " after " << MsSince(start) << " ms";
+  EXPECT_LT(MsSince(start), 800);
+  first.join();
+  EXPECT_TRUE(leader.ok()) << leader.error_message();
+  EXPECT_EQ(server.requests(), 1);
+  EXPECT_EQ(svc.Stats().coalesced(), 1);
+}
+
+// When the call that asked the backend gives up (its deadline), a call
+// waiting for the same answer asks again instead of failing with it.
+TEST(LlmServiceTest, WaitersAskAgainWhenTheAskingCallGivesUp) {
+  FakeOpenAiServer server;
+  server.Start();
+  server.set_slow_ms(600);
+  server.SetMode(Mode::kSlow);
+  Running svc(MakeScorer(FakeConfig(server)));
+  const auto req = OneAction(52);
+  grpc::Status early;
+  std::thread first([&] {
+    grace::v1::ScoreResponse r;
+    early = svc.Score(req, &r, std::chrono::milliseconds(250));
+  });
+  ASSERT_TRUE(WaitFor([&] { return server.requests() == 1; }, std::chrono::seconds(5)));
+  grace::v1::ScoreResponse resp;
+  const auto late = svc.Score(req, &resp, std::chrono::seconds(10));
+  first.join();
+  EXPECT_EQ(early.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << early.error_message();
+  ASSERT_TRUE(late.ok()) << late.error_message();
+  EXPECT_EQ(resp.results(0).scores(0).cache_tier(), grace::v1::CACHE_TIER_BACKEND);
+  EXPECT_EQ(server.requests(), 2);
+  EXPECT_EQ(server.abandoned(), 1);
+}
+
+// Cache hits are answered on gRPC's thread even when every worker is busy;
+// beyond --max-queued-calls a call that needs a worker is refused at once.
+TEST(LlmServiceTest, CacheHitsNeedNoWorkerAndAFullQueueIsRefusedAtOnce) {
+  FakeOpenAiServer server;
+  server.Start();
+  server.set_slow_ms(1500);
+  Running svc(MakeScorer(FakeConfig(server)), {.worker_threads = 1, .max_queued_calls = 1});
+  grace::v1::ScoreResponse resp;
+  ASSERT_TRUE(svc.Score(OneAction(60), &resp).ok());  // into L1
+  server.SetMode(Mode::kSlow);
+  std::vector<grpc::Status> slow(2);
+  std::thread running([&] {
+    grace::v1::ScoreResponse r;
+    slow[0] = svc.Score(OneAction(61), &r);
+  });
+  ASSERT_TRUE(WaitFor([&] { return server.requests() == 2; }, std::chrono::seconds(5)));
+  std::thread queued([&] {
+    grace::v1::ScoreResponse r;
+    slow[1] = svc.Score(OneAction(62), &r);
+  });
+  ASSERT_TRUE(WaitFor([&] { return svc.service().pool().queued() == 1; }, std::chrono::seconds(5)));
+
+  auto start = std::chrono::steady_clock::now();
+  const auto refused = svc.Score(OneAction(63), &resp);
+  EXPECT_LT(MsSince(start), 500);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(refused.error_message(), HasSubstr("--max-queued-calls"));
+  EXPECT_THAT(refused.error_message(), HasSubstr("--worker-threads"));
+
+  start = std::chrono::steady_clock::now();
+  const auto hit = svc.Score(OneAction(60), &resp);
+  EXPECT_LT(MsSince(start), 500);
+  ASSERT_TRUE(hit.ok()) << hit.error_message();
+  EXPECT_EQ(resp.results(0).scores(0).cache_tier(), grace::v1::CACHE_TIER_L1);
+  running.join();
+  queued.join();
+  EXPECT_TRUE(slow[0].ok()) << slow[0].error_message();
+  EXPECT_TRUE(slow[1].ok()) << slow[1].error_message();
+  EXPECT_EQ(server.requests(), 3);
 }
 
 INSTANTIATE_TEST_SUITE_P(MannersDb, ReplayTest,

@@ -65,9 +65,8 @@ StatusOr<DataChoice> Twin(const fs::path& dir, const std::string& grace_binary, 
     spdlog::info("generating the MANNERS-DB+ twin into {} (grace data synth --seed 1{})", d.twin_dir,
                  argv.back() == "--generate" ? " --generate" : "");
     const std::string log = (fs::path(work_dir) / "data-synth.log").string();
-    auto rc = RunCommand(argv, log);
-    if (!rc.ok()) return rc.status();
-    if (*rc != 0) return Internal("grace data synth failed (exit " + std::to_string(*rc) + "); " + log + ":\n" + TailOfFile(log));
+    GRACE_ASSIGN_OR_RETURN(const int rc, RunCommand(argv, log));
+    if (rc != 0) return Internal("grace data synth failed (exit " + std::to_string(rc) + "); " + log + ":\n" + TailOfFile(log));
   }
   return d;
 }
@@ -95,10 +94,9 @@ Status RunTraining(const TrainPlan& plan, const std::string& what, const std::st
   std::error_code ec;
   const std::string log = (fs::path(plan.work_dir) / ("train-" + what + ".log")).string();
   spdlog::info("training the {} on {} -> {} (log {})", what, trained_on, out_path, log);
-  auto rc = RunCommand(argv, log);
-  if (!rc.ok()) return rc.status();
-  if (*rc != 0 || !fs::exists(out_path, ec)) {
-    return Internal("training the " + what + " failed (exit " + std::to_string(*rc) + "); " + log + ":\n" +
+  GRACE_ASSIGN_OR_RETURN(const int rc, RunCommand(argv, log));
+  if (rc != 0 || !fs::exists(out_path, ec)) {
+    return Internal("training the " + what + " failed (exit " + std::to_string(rc) + "); " + log + ":\n" +
                     TailOfFile(log));
   }
   return Status::Ok();
@@ -164,16 +162,15 @@ StatusOr<ArtifactInfo> ReadArtifactInfo(const std::string& path) {
 }
 
 Status WriteMannersDbView(const std::string& plus_annotations, const std::string& out_path) {
-  auto plus = data::ReadDataset(plus_annotations);
-  if (!plus.ok()) return plus.status();
-  if (plus->kind != core::DatasetKind::kMannersDbPlus) {
-    return InvalidArgument(plus_annotations + " is " + std::string(core::DatasetKindName(plus->kind)) +
+  GRACE_ASSIGN_OR_RETURN(const auto plus, data::ReadDataset(plus_annotations));
+  if (plus.kind != core::DatasetKind::kMannersDbPlus) {
+    return InvalidArgument(plus_annotations + " is " + std::string(core::DatasetKindName(plus.kind)) +
                            " data, not MANNERS-DB+");
   }
   // Written beside and renamed, so a crash never leaves half a file that a
   // later run would take as done.
   const std::string tmp = out_path + ".tmp" + fs::path(out_path).extension().string();
-  GRACE_RETURN_IF_ERROR(data::WriteDataset(data::MannersDbView(*plus), tmp));
+  GRACE_RETURN_IF_ERROR(data::WriteDataset(data::MannersDbView(plus), tmp));
   std::error_code ec;
   fs::rename(tmp, out_path, ec);
   if (ec) return Unavailable("cannot rename " + tmp + " to " + out_path + ": " + ec.message());
@@ -213,9 +210,8 @@ StatusOr<DataChoice> ChooseData(const std::string& flag, const std::string& work
 }
 
 Status EnsureGateArtifact(const TrainPlan& plan, const std::string& out_path) {
-  auto keep = KeepExisting(plan, "gate", out_path);
-  if (!keep.ok()) return keep.status();
-  if (*keep) return Status::Ok();
+  GRACE_ASSIGN_OR_RETURN(const bool keep, KeepExisting(plan, "gate", out_path));
+  if (keep) return Status::Ok();
   std::vector<std::string> argv{plan.grace_binary, "train", "gate", "--data", plan.data.annotations,
                                 "--model", "svm", "--out", out_path};
   argv.insert(argv.end(), plan.gate_extra.begin(), plan.gate_extra.end());
@@ -223,25 +219,24 @@ Status EnsureGateArtifact(const TrainPlan& plan, const std::string& out_path) {
 }
 
 Status EnsureAutoencoderArtifact(const TrainPlan& plan, const std::string& out_path) {
-  auto keep = KeepExisting(plan, "autoencoder", out_path);
-  if (!keep.ok()) return keep.status();
-  if (*keep) return Status::Ok();
+  GRACE_ASSIGN_OR_RETURN(const bool keep, KeepExisting(plan, "autoencoder", out_path));
+  if (keep) return Status::Ok();
   std::string annotations = plan.data.annotations;
   std::string trained_on = plan.data.description;
   if (!plan.data.has_explanations) {
     // GRACE learns from explanations and this data has none (real
     // MANNERS-DB): train on the synthetic twin, viewed as this kind.
-    auto twin = Twin(fs::path(plan.work_dir) / "twin", plan.grace_binary, plan.work_dir);
-    if (!twin.ok()) return twin.status();
-    annotations = twin->annotations;
-    trained_on = "the SYNTHETIC MANNERS-DB+ twin (" + twin->twin_dir + ")";
+    GRACE_ASSIGN_OR_RETURN(const DataChoice twin,
+                           Twin(fs::path(plan.work_dir) / "twin", plan.grace_binary, plan.work_dir));
+    annotations = twin.annotations;
+    trained_on = "the SYNTHETIC MANNERS-DB+ twin (" + twin.twin_dir + ")";
     if (plan.data.kind == core::DatasetKind::kMannersDb) {
-      annotations = (fs::path(twin->twin_dir) / "annotations.manners-db-view.csv").string();
+      annotations = (fs::path(twin.twin_dir) / "annotations.manners-db-view.csv").string();
       std::error_code ec, ec2;
       // Rewritten when the twin is newer (regenerated) than its view.
       if (!fs::exists(annotations, ec) ||
-          fs::last_write_time(annotations, ec) < fs::last_write_time(twin->annotations, ec2)) {
-        GRACE_RETURN_IF_ERROR(WriteMannersDbView(twin->annotations, annotations));
+          fs::last_write_time(annotations, ec) < fs::last_write_time(twin.annotations, ec2)) {
+        GRACE_RETURN_IF_ERROR(WriteMannersDbView(twin.annotations, annotations));
       }
       trained_on = "the SYNTHETIC twin's MANNERS-DB view (" + annotations +
                    "; 8 actions, slot 8 = cleaning in circle scenes, starting_conversation in arrow scenes)";

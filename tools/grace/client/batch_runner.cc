@@ -193,9 +193,8 @@ StatusOr<BatchSummary> RunBatch(const std::vector<grace::v1::AssessRequest>& req
   if (options.batch_size < 1) return InvalidArgument("--batch-size must be at least 1");
   auto channel = rpc::MakeChannel(options.orchestrator, "grace.v1.OrchestratorService");
   if (!channel.ok()) return channel.status().WithContext("--orchestrator");
-  auto done_ids = CompletedSceneIds(options.out_path);
-  if (!done_ids.ok()) return done_ids.status();
-  const std::unordered_set<std::string> done(done_ids->begin(), done_ids->end());
+  GRACE_ASSIGN_OR_RETURN(const std::vector<std::string> done_ids, CompletedSceneIds(options.out_path));
+  const std::unordered_set<std::string> done(done_ids.begin(), done_ids.end());
 
   BatchSummary summary;
   summary.scenes_total = static_cast<int64_t>(requests.size());

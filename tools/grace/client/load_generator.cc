@@ -297,10 +297,9 @@ StatusOr<LoadReport> RunLoad(const LoadOptions& o) {
                         o.target.rfind("[::1]:", 0) == 0;
   if (!loopback) return InvalidArgument("--orchestrator must be a loopback address (127.x.x.x:PORT or localhost:PORT)");
   if (o.duration_s > 120 || o.runs > 20) return InvalidArgument("bench is bounded: --duration-s <= 120, --runs <= 20");
-  auto target = rpc::ResolveTarget(o.target);
-  if (!target.ok()) return target.status();
+  GRACE_ASSIGN_OR_RETURN(const std::string target, rpc::ResolveTarget(o.target));
   std::vector<std::shared_ptr<grpc::Channel>> channels;
-  for (int i = 0; i < o.connections; ++i) channels.push_back(NewChannel(*target, i));
+  for (int i = 0; i < o.connections; ++i) channels.push_back(NewChannel(target, i));
   for (auto& c : channels) {
     if (!c->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(5))) {
       return Unavailable("cannot connect to the orchestrator at " + o.target);

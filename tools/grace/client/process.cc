@@ -104,9 +104,8 @@ StatusOr<std::unique_ptr<ServiceProcess>> ServiceProcess::Start(ProcessSpec spec
   argv.insert(argv.end(), spec.args.begin(), spec.args.end());
   argv.push_back("--port-file");
   argv.push_back(spec.port_file);
-  auto pid = Spawn(argv, spec.log_file, spec.detach);
-  if (!pid.ok()) return pid.status();
-  auto proc = std::unique_ptr<ServiceProcess>(new ServiceProcess(spec.name, *pid, 0, 0, true));
+  GRACE_ASSIGN_OR_RETURN(const pid_t pid, Spawn(argv, spec.log_file, spec.detach));
+  auto proc = std::unique_ptr<ServiceProcess>(new ServiceProcess(spec.name, pid, 0, 0, true));
   proc->log_file_ = spec.log_file;
   const auto deadline = Clock::now() + spec.ready_timeout;
   auto fail = [&](const std::string& why) -> Status {
@@ -198,10 +197,9 @@ void ServiceProcess::Kill() {
 }
 
 StatusOr<int> RunCommand(const std::vector<std::string>& argv, const std::string& log_file) {
-  auto pid = Spawn(argv, log_file, false);
-  if (!pid.ok()) return pid.status();
+  GRACE_ASSIGN_OR_RETURN(const pid_t pid, Spawn(argv, log_file, false));
   int status = 0;
-  while (waitpid(*pid, &status, 0) < 0) {
+  while (waitpid(pid, &status, 0) < 0) {
     if (errno != EINTR) return Internal("waitpid failed");
   }
   if (WIFSIGNALED(status)) return Internal(argv[0] + " was killed by signal " + std::to_string(WTERMSIG(status)));

@@ -71,35 +71,34 @@ StatusOr<core::Robot> RobotFromText(std::string_view text, std::string_view wher
 }
 
 StatusOr<SceneFile> ReadCsvScenes(const std::string& path) {
-  auto table = data::ReadCsvFile(path);
-  if (!table.ok()) return table.status();
+  GRACE_ASSIGN_OR_RETURN(const auto table, data::ReadCsvFile(path));
   SceneFile out{path, "csv", {}, 0, 0};
-  auto id_col = FirstColumn(*table, kIdColumns);
+  auto id_col = FirstColumn(table, kIdColumns);
   if (!id_col) return InvalidArgument(path + ": no scene id column (Stamp, scene_id, stamp_id or id)");
   std::array<int, core::kSceneFeatureCount> feature_cols{};
   for (int i = 0; i < core::kSceneFeatureCount; ++i) {
     const auto& spec = core::SceneFeatures()[i];
-    auto c = table->Column(spec.column);
-    if (!c) c = table->Column(spec.key);
+    auto c = table.Column(spec.column);
+    if (!c) c = table.Column(spec.key);
     if (!c) {
       return InvalidArgument(path + ": missing feature column '" + std::string(spec.column) + "' (or '" +
                              std::string(spec.key) + "')");
     }
     feature_cols[i] = *c;
   }
-  const auto robot_col = table->Column("robot");
-  const auto text_col = FirstColumn(*table, kTextColumns);
+  const auto robot_col = table.Column("robot");
+  const auto text_col = FirstColumn(table, kTextColumns);
   std::array<std::optional<int>, core::kCategoryCount> label_cols;
   bool any_label = false;
   for (int c = 0; c < core::kCategoryCount; ++c) {
-    label_cols[c] = CategoryColumn(*table, core::Categories()[c].key);
+    label_cols[c] = CategoryColumn(table, core::Categories()[c].key);
     any_label = any_label || label_cols[c].has_value();
   }
   std::unordered_set<std::string> seen;
-  for (const auto& row : table->rows) {
+  for (const auto& row : table.rows) {
     ++out.rows;
     const std::string& id = row.fields[*id_col];
-    if (id.empty()) return table->CellError(row, *id_col, "is an empty scene id");
+    if (id.empty()) return table.CellError(row, *id_col, "is an empty scene id");
     if (!seen.insert(id).second) {
       ++out.duplicates;
       continue;
@@ -108,15 +107,15 @@ StatusOr<SceneFile> ReadCsvScenes(const std::string& path) {
     auto* scene = req.mutable_scene();
     scene->set_scene_id(id);
     if (robot_col) {
-      auto robot = RobotFromText(row.fields[*robot_col], table->Where(row, *robot_col));
-      if (!robot.ok()) return robot.status();
-      scene->set_robot(api::RobotToProto(*robot));
+      GRACE_ASSIGN_OR_RETURN(const core::Robot robot,
+                             RobotFromText(row.fields[*robot_col], table.Where(row, *robot_col)));
+      scene->set_robot(api::RobotToProto(robot));
     }
     for (int i = 0; i < core::kSceneFeatureCount; ++i) {
       // NaN and out-of-range values are the server's to reject (the batch
       // records them as per-scene errors); only non-numbers stop the read.
       auto v = data::ParseDouble(row.fields[feature_cols[i]]);
-      if (!v) return table->CellError(row, feature_cols[i], "is not a number");
+      if (!v) return table.CellError(row, feature_cols[i], "is not a number");
       scene->add_features(*v);
     }
     if (any_label) {
@@ -124,9 +123,7 @@ StatusOr<SceneFile> ReadCsvScenes(const std::string& path) {
       bool given = false;
       for (int c = 0; c < core::kCategoryCount; ++c) {
         if (!label_cols[c] || row.fields[*label_cols[c]].empty()) continue;
-        auto v = table->Number(row, *label_cols[c]);
-        if (!v.ok()) return v.status();
-        labels[c] = *v;
+        GRACE_ASSIGN_OR_RETURN(labels[c], table.Number(row, *label_cols[c]));
         given = true;
       }
       if (given) SetLabels(labels, req.mutable_explanation());
@@ -187,9 +184,9 @@ StatusOr<grace::v1::AssessRequest> AssessRequestFromJson(const json& j, std::str
   if (scene->scene_id().empty()) return InvalidArgument(where + ": no scene_id");
   if (j.contains("robot") && !j["robot"].is_null()) {
     const json& r = j["robot"];
-    auto robot = RobotFromText(r.is_string() ? r.get<std::string>() : r.dump(), where + ".robot");
-    if (!robot.ok()) return robot.status();
-    scene->set_robot(api::RobotToProto(*robot));
+    GRACE_ASSIGN_OR_RETURN(const core::Robot robot,
+                           RobotFromText(r.is_string() ? r.get<std::string>() : r.dump(), where + ".robot"));
+    scene->set_robot(api::RobotToProto(robot));
   }
   if (!j.contains("features")) return InvalidArgument(where + ": no features");
   const json& f = j["features"];
@@ -224,9 +221,8 @@ StatusOr<grace::v1::AssessRequest> AssessRequestFromJson(const json& j, std::str
     }
   }
   if (labels && !labels->is_null()) {
-    auto l = LabelsFromJson(*labels, where);
-    if (!l.ok()) return l.status();
-    SetLabels(*l, req.mutable_explanation());
+    GRACE_ASSIGN_OR_RETURN(const core::Labels given, LabelsFromJson(*labels, where));
+    SetLabels(given, req.mutable_explanation());
   }
   std::string text;
   if (j.contains("explanation_text") && j["explanation_text"].is_string()) text = j["explanation_text"];
@@ -262,13 +258,12 @@ StatusOr<SceneFile> ReadSceneFile(const std::string& path) {
     json j = json::parse(line, nullptr, /*allow_exceptions=*/false);
     if (j.is_discarded()) return InvalidArgument(where + ": not valid JSON");
     ++out.rows;
-    auto req = AssessRequestFromJson(j, where);
-    if (!req.ok()) return req.status();
-    if (!seen.insert(req->scene().scene_id()).second) {
+    GRACE_ASSIGN_OR_RETURN(grace::v1::AssessRequest req, AssessRequestFromJson(j, where));
+    if (!seen.insert(req.scene().scene_id()).second) {
       ++out.duplicates;
       continue;
     }
-    out.requests.push_back(std::move(*req));
+    out.requests.push_back(std::move(req));
   }
   return out;
 }
@@ -277,11 +272,10 @@ StatusOr<std::vector<std::string>> ReadSceneIds(const std::string& path) {
   std::vector<std::string> ids;
   std::unordered_set<std::string> seen;
   if (EndsWith(path, ".csv")) {
-    auto table = data::ReadCsvFile(path);
-    if (!table.ok()) return table.status();
-    auto col = FirstColumn(*table, kIdColumns);
+    GRACE_ASSIGN_OR_RETURN(const auto table, data::ReadCsvFile(path));
+    auto col = FirstColumn(table, kIdColumns);
     if (!col) return InvalidArgument(path + ": no stamp_id, scene_id or Stamp column");
-    for (const auto& row : table->rows) {
+    for (const auto& row : table.rows) {
       if (seen.insert(row.fields[*col]).second) ids.push_back(row.fields[*col]);
     }
     return ids;

@@ -85,9 +85,8 @@ StatusOr<std::unique_ptr<Stack>> Stack::Start(const StackOptions& o) {
   auto add = [&](std::vector<std::unique_ptr<ServiceProcess>>& set, const ServiceDefaults& d, int replicas,
                  const std::vector<std::string>& args) -> Status {
     for (int i = 0; i < replicas; ++i) {
-      auto p = StartOne(o, d, i, args);
-      if (!p.ok()) return p.status();
-      set.push_back(std::move(*p));
+      GRACE_ASSIGN_OR_RETURN(auto process, StartOne(o, d, i, args));
+      set.push_back(std::move(process));
     }
     return Status::Ok();
   };

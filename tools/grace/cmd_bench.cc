@@ -1,0 +1,205 @@
+// `grace bench assess`: closed-loop load on the orchestrator's Assess
+// (loopback only), optionally on a stack it starts and stops itself:
+// calls/s, latency percentiles and the services' memory.
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "common/rpc/channel.h"
+#include "common/rpc/grpc_status.h"
+#include "grace/v1/orchestrator.grpc.pb.h"
+#include "tools/grace/client/artifacts.h"
+#include "tools/grace/client/cli_flags.h"
+#include "tools/grace/client/load_generator.h"
+#include "tools/grace/client/process.h"
+#include "tools/grace/client/scene_file.h"
+#include "tools/grace/client/stack_flags.h"
+#include "tools/grace/command.h"
+
+namespace grace::cli {
+namespace {
+
+using nlohmann::json;
+
+struct BenchArgs {
+  std::string orchestrator, mode = "unary", in, json_out;
+  double duration_s = 5, warmup_s = 1;
+  int concurrency = 16, runs = 3, batch_size = 100, stream_window = 16, connections = 2, deadline_ms = 2000,
+      scenes = 200;
+  bool json = false, stack = false;
+  client::StackFlags stack_args;
+};
+
+std::string CpuModel() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      const auto colon = line.find(':');
+      return colon == std::string::npos ? line : line.substr(colon + 2);
+    }
+  }
+  return "unknown";
+}
+
+json MachineJson() {
+  return {{"nproc", std::thread::hardware_concurrency()}, {"cpu", CpuModel()}};
+}
+
+// The scenes a bench sends: from --in, else from the stack's training data or
+// real MANNERS-DB.
+StatusOr<std::vector<grace::v1::AssessRequest>> BenchPool(const BenchArgs& a, const client::DataChoice* data) {
+  std::string path = a.in;
+  if (path.empty() && data) path = data->annotations;
+  if (path.empty()) path = client::DefaultMannersDbDir() + "/not_normallized.csv";
+  auto file = client::ReadSceneFile(path);
+  if (!file.ok()) return file.status().WithContext("bench scenes (--in)");
+  auto pool = std::move(file->requests);
+  // Scenes only: the route mix of the data, without explanation labelling.
+  for (auto& r : pool) r.clear_explanation();
+  if (a.scenes > 0 && static_cast<int>(pool.size()) > a.scenes) pool.resize(static_cast<size_t>(a.scenes));
+  return pool;
+}
+
+// One pass over the pool so every LLM answer is cached before measuring.
+Status WarmCache(const std::string& target, const std::vector<grace::v1::AssessRequest>& pool) {
+  GRACE_ASSIGN_OR_RETURN(auto channel, rpc::MakeChannel(target, "grace.v1.OrchestratorService"));
+  auto stub = grace::v1::OrchestratorService::NewStub(channel);
+  for (size_t i = 0; i < pool.size(); i += 50) {
+    grace::v1::AssessBatchRequest req;
+    for (size_t j = i; j < std::min(pool.size(), i + 50); ++j) *req.add_requests() = pool[j];
+    grace::v1::AssessBatchResponse resp;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+    const grpc::Status st = stub->AssessBatch(&ctx, req, &resp);
+    if (!st.ok()) return rpc::FromGrpc(st, "warming the cache");
+    for (const auto& r : resp.responses()) {
+      if (r.has_error() && r.error().code() != 0) {
+        return Status(static_cast<StatusCode>(r.error().code()),
+                      "warming the cache: scene " + r.scene_id() + ": " + r.error().message());
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+json RssJson(client::Stack& stack) {
+  json out = json::object();
+  for (auto* p : stack.All()) out[p->name()] = static_cast<double>(client::ResidentBytes(p->pid())) / (1024.0 * 1024.0);
+  return out;
+}
+
+Status RunBenchCommand(const BenchArgs& a) {
+  std::unique_ptr<client::Stack> stack;
+  client::DataChoice data;
+  std::string target = a.orchestrator;
+  json report = {{"machine", MachineJson()}};
+  if (a.stack) {
+    client::StackFlags sa = a.stack_args;
+    if (sa.llm_backend == "auto") sa.llm_backend = "sim";  // the bench needs answers for every scene
+    GRACE_ASSIGN_OR_RETURN(stack, client::BringUp(sa, &data));
+    target = stack->orchestrator().address();
+    std::cerr << "stack:\n" << stack->Describe();
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    report["rss_mb_idle"] = RssJson(*stack);
+    report["data"] = data.description;
+  }
+  GRACE_ASSIGN_OR_RETURN(const auto pool, BenchPool(a, a.stack ? &data : nullptr));
+  std::cerr << "warming the LLM cache with " << pool.size() << " scenes\n";
+  GRACE_RETURN_IF_ERROR(WarmCache(target, pool));
+  std::vector<std::string> modes;
+  if (a.mode == "all") {
+    modes = {"unary", "batch", "stream"};
+  } else {
+    modes = {a.mode};
+  }
+  report["results"] = json::array();
+  for (const std::string& mode : modes) {
+    client::LoadOptions o;
+    o.target = target;
+    o.mode = mode;
+    o.duration_s = a.duration_s;
+    o.warmup_s = a.warmup_s;
+    o.concurrency = a.concurrency;
+    o.batch_size = a.batch_size;
+    o.stream_window = a.stream_window;
+    o.connections = a.connections;
+    o.deadline_ms = a.deadline_ms;
+    o.runs = a.runs;
+    o.pool = pool;
+    GRACE_ASSIGN_OR_RETURN(const auto result, client::RunLoad(o));
+    if (!a.json) std::cout << result.ToText() << std::flush;
+    report["results"].push_back(result.ToJson());
+  }
+  if (stack) {
+    report["rss_mb_after_load"] = RssJson(*stack);
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+    report["rss_mb_idle_after_load"] = RssJson(*stack);
+    stack->Stop();
+  }
+  if (a.json) {
+    std::cout << report.dump(2) << "\n";
+  } else {
+    std::cout << fmt::format("machine: {} cores, {}\n", report["machine"]["nproc"].get<int>(),
+                             report["machine"]["cpu"].get<std::string>());
+    if (report.contains("rss_mb_idle")) {
+      std::cout << "RSS (MB) idle before load / right after load / idle after load:\n";
+      for (const auto& [name, mb] : report["rss_mb_idle"].items()) {
+        std::cout << fmt::format("  {:<14} {:7.1f} / {:7.1f} / {:7.1f}\n", name, mb.get<double>(),
+                                 report["rss_mb_after_load"][name].get<double>(),
+                                 report["rss_mb_idle_after_load"][name].get<double>());
+      }
+    }
+  }
+  if (!a.json_out.empty()) std::ofstream(a.json_out) << report.dump(2) << "\n";
+  for (const auto& r : report["results"]) {
+    if (r["median"]["errors"].get<int64_t>() > 0) ExitCode() = 2;
+  }
+  return Status::Ok();
+}
+
+void RegisterBench(CLI::App& root) {
+  CLI::App* bench = GetOrAddSubcommand(root, "bench", "Benchmarks");
+  bench->require_subcommand(1);
+  auto a = std::make_shared<BenchArgs>();
+  CLI::App* cmd = bench->add_subcommand(
+      "assess", "Closed-loop load on the orchestrator's Assess (loopback only): calls/s and latency percentiles");
+  client::AddOrchestratorFlag(cmd, a->orchestrator);
+  cmd->add_option("--mode", a->mode, "unary, batch, stream or all")
+      ->check(CLI::IsMember({"unary", "batch", "stream", "all"}))
+      ->capture_default_str();
+  cmd->add_option("--duration-s", a->duration_s, "Measured seconds per run (<= 120)")->capture_default_str();
+  cmd->add_option("--warmup-s", a->warmup_s, "Unmeasured seconds before each run")->capture_default_str();
+  cmd->add_option("--concurrency", a->concurrency, "Calls in flight (streams in stream mode)")
+      ->check(CLI::Range(1, 1024))
+      ->capture_default_str();
+  cmd->add_option("--runs", a->runs, "Runs; the report gives each and the median (<= 20)")->capture_default_str();
+  cmd->add_option("--batch-size", a->batch_size, "Scenes per AssessBatch call (batch mode)")->capture_default_str();
+  cmd->add_option("--stream-window", a->stream_window, "Requests in flight per stream (stream mode)")->capture_default_str();
+  cmd->add_option("--connections", a->connections, "HTTP/2 connections (one completion-queue thread each)")
+      ->check(CLI::Range(1, 16))
+      ->capture_default_str();
+  cmd->add_option("--deadline-ms", a->deadline_ms, "Deadline of each call")->capture_default_str();
+  cmd->add_option("--in", a->in, "Scenes to send (default: the stack's data, or real MANNERS-DB)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--scenes", a->scenes, "Distinct scenes in the pool (0 = all in the file)")->capture_default_str();
+  cmd->add_flag("--json", a->json, "Print the report as JSON");
+  cmd->add_option("--json-out", a->json_out, "Also write the JSON report here");
+  cmd->add_flag("--stack", a->stack, "Start the four services first (like grace up, sim LLM) and stop them after");
+  a->stack_args.dir = "grace-bench";
+  client::AddStackFlags(cmd, a->stack_args);
+  cmd->callback([a] { client::RunReportingFailure([&] { return RunBenchCommand(*a); }); });
+}
+
+}  // namespace
+
+static CommandGroup kGroup("bench-assess", RegisterBench);
+
+}  // namespace grace::cli
