@@ -46,6 +46,11 @@ int WorkerPool::busy() const {
   return running_;
 }
 
+int WorkerPool::idle() const {
+  std::lock_guard lock(mu_);
+  return idle_;
+}
+
 void WorkerPool::Work() {
   for (;;) {
     std::function<void()> task;

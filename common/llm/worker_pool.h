@@ -35,8 +35,9 @@ class WorkerPool {
   int threads() const { return static_cast<int>(threads_.size()); }
   size_t max_queued() const { return max_queued_; }
   size_t queued() const;
-  // Threads running a task now.
+  // Threads running a task now / waiting for one.
   int busy() const;
+  int idle() const;
 
  private:
   // Queues task when at most may_wait queued tasks would find no idle thread.

@@ -30,15 +30,26 @@ bool WaitFor(Pred pred, std::chrono::milliseconds limit = std::chrono::seconds(5
 
 TEST(ParallelForTest, RunsEveryIndexOnceWithAndWithoutAPool) {
   WorkerPool pool(4, 16);
+  // Helpers are taken only from threads idle at the start.
+  ASSERT_TRUE(WaitFor([&] { return pool.idle() == 4; }));
   for (WorkerPool* p : {&pool, static_cast<WorkerPool*>(nullptr)}) {
     std::mutex mu;
     std::multiset<size_t> seen;
     std::set<std::thread::id> threads;
     ASSERT_TRUE(ParallelFor(p, 200, 4, [&](size_t i) {
-                  std::this_thread::sleep_for(std::chrono::microseconds(200));
-                  std::lock_guard lock(mu);
-                  seen.insert(i);
-                  threads.insert(std::this_thread::get_id());
+                  {
+                    std::lock_guard lock(mu);
+                    seen.insert(i);
+                    threads.insert(std::this_thread::get_id());
+                  }
+                  // The first item waits for a helper to take another one,
+                  // however slowly threads are scheduled.
+                  if (i == 0) {
+                    WaitFor([&] {
+                      std::lock_guard lock(mu);
+                      return threads.size() > 1;
+                    });
+                  }
                   return Status::Ok();
                 }).ok());
     ASSERT_EQ(seen.size(), 200u);
