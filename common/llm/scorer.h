@@ -67,7 +67,8 @@ inline constexpr int64_t kMaxScoreItems = 100000;
 // One Score call in two steps, so that a server answers what needs no
 // blocking work on the thread that received the call and hands only the
 // rest to threads that may block (LlmScorer::StartScore / FinishScore).
-// Refers to the caller's scenes and actions: they must outlive it.
+// Refers to the caller's scenes, which must outlive it (the actions are
+// read in StartScore only).
 class ScoreCall {
  public:
   // Every action has its answer (or the call failed in StartScore).
