@@ -24,7 +24,7 @@ services:
     build:
       context: ..
       dockerfile: docker/gate.Dockerfile
-    image: grace-gate:0.1.0
+    image: grace-gate:${GRACE_IMAGE_TAG:-0.1.0}
     environment:
       GRACE_MODEL: /models/gate.model
       GRACE_LOG_LEVEL: info
@@ -39,7 +39,7 @@ services:
     build:
       context: ..
       dockerfile: docker/autoencoder.Dockerfile
-    image: grace-autoencoder:0.1.0
+    image: grace-autoencoder:${GRACE_IMAGE_TAG:-0.1.0}
     environment:
       GRACE_MODEL: /models/autoencoder.model
       GRACE_LOG_LEVEL: info
@@ -54,7 +54,7 @@ services:
     build:
       context: ..
       dockerfile: docker/llm.Dockerfile
-    image: grace-llm:0.1.0
+    image: grace-llm:${GRACE_IMAGE_TAG:-0.1.0}
     # sim by default; for a real model set GRACE_LLM_BACKEND=openai-chat,
     # GRACE_LLM_BASE_URL (vLLM, llama.cpp server, Ollama, OpenAI) and
     # GRACE_LLM_MODEL_ID in deploy/.env, and GRACE_LLM_API_KEY_FILE to a file with the key.
@@ -79,7 +79,7 @@ services:
     build:
       context: ..
       dockerfile: docker/orchestrator.Dockerfile
-    image: grace-orchestrator:0.1.0
+    image: grace-orchestrator:${GRACE_IMAGE_TAG:-0.1.0}
     environment:
       GRACE_GATE: dns:///gate:7101
       GRACE_LLM: dns:///llm:7102

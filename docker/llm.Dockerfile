@@ -2,8 +2,10 @@
 # GRACE llm service (grace-llm): Score(scenes, actions) with the top-k cache. The backend is chosen by GRACE_BACKEND (see deploy/).
 # Build from the repository root:
 #   docker build -f docker/llm.Dockerfile -t grace-llm .
-# The build stage is the same in all four Dockerfiles, so on one host Docker's
-# layer cache compiles the shared libraries once.
+# The build stage is the same, byte for byte, in all four Dockerfiles: it builds
+# all four services and the CLI in one step, so on one host the layer cache
+# (Docker, BuildKit, podman/buildah) compiles the project once for all four
+# images (tests/deploy/structure_test.py keeps the stages identical).
 
 FROM debian:bookworm AS build
 # The packages of .ci/packages.txt that compiling needs (no test, benchmark or
@@ -23,8 +25,9 @@ COPY common common
 COPY services services
 COPY tools tools
 RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DGRACE_TESTS=OFF -DGRACE_BENCHMARKS=OFF \
- && cmake --build build --target grace-llm grace \
- && strip build/services/llm/grace-llm build/tools/grace
+ && cmake --build build --target grace-orchestrator grace-gate grace-llm grace-autoencoder grace \
+ && strip build/services/orchestrator/grace-orchestrator build/services/gate/grace-gate \
+      build/services/llm/grace-llm build/services/autoencoder/grace-autoencoder build/tools/grace
 
 FROM debian:bookworm-slim
 # Only the shared libraries the two binaries load (tests/deploy checks this

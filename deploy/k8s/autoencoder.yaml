@@ -5,6 +5,7 @@ kind: Deployment
 metadata:
   name: grace-autoencoder
   labels:
+    app.kubernetes.io/part-of: grace
     app.kubernetes.io/name: grace-autoencoder
     app.kubernetes.io/component: autoencoder
 spec:
@@ -99,6 +100,7 @@ kind: Service
 metadata:
   name: grace-autoencoder
   labels:
+    app.kubernetes.io/part-of: grace
     app.kubernetes.io/name: grace-autoencoder
     app.kubernetes.io/component: autoencoder
 spec:
@@ -118,6 +120,8 @@ apiVersion: autoscaling/v2
 kind: HorizontalPodAutoscaler
 metadata:
   name: grace-autoencoder
+  labels:
+    app.kubernetes.io/part-of: grace
 spec:
   scaleTargetRef:
     apiVersion: apps/v1
@@ -140,6 +144,8 @@ apiVersion: policy/v1
 kind: PodDisruptionBudget
 metadata:
   name: grace-autoencoder
+  labels:
+    app.kubernetes.io/part-of: grace
 spec:
   maxUnavailable: 1
   selector:

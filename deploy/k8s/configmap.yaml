@@ -6,6 +6,8 @@ apiVersion: v1
 kind: ConfigMap
 metadata:
   name: grace-gate-config
+  labels:
+    app.kubernetes.io/part-of: grace
 data:
   GRACE_LOG_LEVEL: info
   GRACE_SHUTDOWN_GRACE_MS: "10000"
@@ -15,6 +17,8 @@ apiVersion: v1
 kind: ConfigMap
 metadata:
   name: grace-autoencoder-config
+  labels:
+    app.kubernetes.io/part-of: grace
 data:
   GRACE_LOG_LEVEL: info
   GRACE_SHUTDOWN_GRACE_MS: "10000"
@@ -29,6 +33,8 @@ apiVersion: v1
 kind: ConfigMap
 metadata:
   name: grace-llm-config
+  labels:
+    app.kubernetes.io/part-of: grace
 data:
   GRACE_LOG_LEVEL: info
   GRACE_SHUTDOWN_GRACE_MS: "10000"
@@ -41,6 +47,8 @@ apiVersion: v1
 kind: ConfigMap
 metadata:
   name: grace-orchestrator-config
+  labels:
+    app.kubernetes.io/part-of: grace
 data:
   GRACE_LOG_LEVEL: info
   GRACE_SHUTDOWN_GRACE_MS: "10000"

@@ -4,9 +4,10 @@
 apiVersion: kustomize.config.k8s.io/v1beta1
 kind: Kustomization
 namespace: grace
-labels:
-  - pairs:
-      app.kubernetes.io/part-of: grace
+# Every manifest carries app.kubernetes.io/part-of: grace itself instead of a
+# `labels:` transformer, which the kustomize inside Debian's kubectl 1.20
+# (kubernetes-client) does not know; `commonLabels` would also rewrite the
+# immutable Deployment selectors.
 resources:
   - namespace.yaml
   - configmap.yaml

@@ -5,6 +5,7 @@ kind: Deployment
 metadata:
   name: grace-llm
   labels:
+    app.kubernetes.io/part-of: grace
     app.kubernetes.io/name: grace-llm
     app.kubernetes.io/component: llm
 spec:
@@ -103,6 +104,7 @@ kind: Service
 metadata:
   name: grace-llm
   labels:
+    app.kubernetes.io/part-of: grace
     app.kubernetes.io/name: grace-llm
     app.kubernetes.io/component: llm
 spec:
@@ -122,6 +124,8 @@ apiVersion: autoscaling/v2
 kind: HorizontalPodAutoscaler
 metadata:
   name: grace-llm
+  labels:
+    app.kubernetes.io/part-of: grace
 spec:
   scaleTargetRef:
     apiVersion: apps/v1
@@ -144,6 +148,8 @@ apiVersion: policy/v1
 kind: PodDisruptionBudget
 metadata:
   name: grace-llm
+  labels:
+    app.kubernetes.io/part-of: grace
 spec:
   maxUnavailable: 1
   selector:

@@ -7,6 +7,8 @@ apiVersion: v1
 kind: PersistentVolumeClaim
 metadata:
   name: grace-models
+  labels:
+    app.kubernetes.io/part-of: grace
 spec:
   accessModes:
     - ReadOnlyMany

@@ -5,6 +5,7 @@ kind: Deployment
 metadata:
   name: grace-orchestrator
   labels:
+    app.kubernetes.io/part-of: grace
     app.kubernetes.io/name: grace-orchestrator
     app.kubernetes.io/component: orchestrator
 spec:
@@ -92,6 +93,7 @@ kind: Service
 metadata:
   name: grace-orchestrator
   labels:
+    app.kubernetes.io/part-of: grace
     app.kubernetes.io/name: grace-orchestrator
     app.kubernetes.io/component: orchestrator
 spec:
@@ -111,6 +113,8 @@ apiVersion: autoscaling/v2
 kind: HorizontalPodAutoscaler
 metadata:
   name: grace-orchestrator
+  labels:
+    app.kubernetes.io/part-of: grace
 spec:
   scaleTargetRef:
     apiVersion: apps/v1
@@ -133,6 +137,8 @@ apiVersion: policy/v1
 kind: PodDisruptionBudget
 metadata:
   name: grace-orchestrator
+  labels:
+    app.kubernetes.io/part-of: grace
 spec:
   maxUnavailable: 1
   selector:

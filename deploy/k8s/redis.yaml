@@ -6,6 +6,7 @@ kind: Deployment
 metadata:
   name: grace-redis
   labels:
+    app.kubernetes.io/part-of: grace
     app.kubernetes.io/name: grace-redis
 spec:
   replicas: 1
@@ -67,6 +68,7 @@ kind: Service
 metadata:
   name: grace-redis
   labels:
+    app.kubernetes.io/part-of: grace
     app.kubernetes.io/name: grace-redis
 spec:
   selector:

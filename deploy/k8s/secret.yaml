@@ -7,6 +7,8 @@ apiVersion: v1
 kind: Secret
 metadata:
   name: grace-llm-api-key
+  labels:
+    app.kubernetes.io/part-of: grace
 type: Opaque
 stringData:
   api-key: ""

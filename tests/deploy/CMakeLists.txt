@@ -1,6 +1,7 @@
-# Checks of deploy/ and docker/ (Python with PyYAML, yamllint, promtool) and
-# the live Prometheus scrape test. They are not GoogleTest binaries: each is
-# one ctest test; exit code 77 = skipped (a needed binary is not built).
+# Checks of deploy/ and docker/ (Python with PyYAML, yamllint, promtool,
+# kubectl), the live Prometheus scrape test, and the compose stack in
+# containers (tests/containers/). They are not GoogleTest binaries: each is
+# one ctest test; exit code 77 = skipped (a needed binary or tool is missing).
 set(deploy_env
   GRACE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
   GRACE_BINARY_DIR=${PROJECT_BINARY_DIR}
@@ -33,3 +34,17 @@ foreach(t structure flags prometheus_scrape)
 endforeach()
 # The live test starts processes on loopback ports; run it alone.
 set_tests_properties(deploy_prometheus_scrape PROPERTIES RUN_SERIAL TRUE)
+
+# The rendered Kubernetes base (kubectl kustomize, offline; skipped without kubectl).
+add_test(NAME deploy_k8s_render COMMAND ${py} ${here}/k8s_render_test.py)
+set_tests_properties(deploy_k8s_render PROPERTIES ENVIRONMENT "${deploy_env}" SKIP_RETURN_CODE 77 TIMEOUT 300
+                     LABELS deploy)
+
+# The compose stack in podman containers (tests/containers/compose_test.py):
+# installs podman and mmdebstrap when missing and makes the base image when
+# missing (cold: minutes, network-bound), then builds the images from this
+# build's binaries. Run alone with `ctest -L containers`; leave out with
+# `ctest -LE containers`. Skipped when containers cannot run here.
+add_test(NAME containers_compose COMMAND ${py} ${PROJECT_SOURCE_DIR}/tests/containers/compose_test.py)
+set_tests_properties(containers_compose PROPERTIES ENVIRONMENT "${deploy_env}" SKIP_RETURN_CODE 77 TIMEOUT 3600
+                     LABELS containers RUN_SERIAL TRUE)

@@ -1,10 +1,19 @@
 """Shared helpers of the deploy/ tests: repository paths, the four services,
-YAML loading and parsing of the services' --help output (CLI11)."""
+YAML loading, parsing of the services' --help output (CLI11), and for the live
+tests (tests/deploy/prometheus_scrape_test.py, tests/containers/): check
+bookkeeping, commands with logs, free loopback ports, the small twin with
+quickly trained artifacts, and Prometheus' HTTP API."""
 
+import json
 import os
 import re
+import socket
 import subprocess
 import sys
+import time
+import urllib.error
+import urllib.parse
+import urllib.request
 
 import yaml
 
@@ -107,3 +116,125 @@ def host_of(address):
 def skip(message):
     print("SKIPPED: " + message)
     sys.exit(SKIP)
+
+
+# ------------------------------------------------------------ live tests
+
+FAILURES = []
+
+
+def check(cond, message):
+    """Prints and records one check; the live tests exit 1 if any failed."""
+    print(("ok   " if cond else "FAIL ") + message, flush=True)
+    if not cond:
+        FAILURES.append(message)
+    return cond
+
+
+def run(argv, work, name, timeout=300, env=None):
+    """Runs a command to completion with its output in work/name.log; raises
+    with the log's tail when it fails."""
+    log = os.path.join(work, name + ".log")
+    with open(log, "w") as out:
+        r = subprocess.run(argv, stdout=out, stderr=subprocess.STDOUT, timeout=timeout, env=env)
+    if r.returncode != 0:
+        with open(log) as f:
+            tail = f.read()[-3000:]
+        raise RuntimeError(f"{' '.join(argv)} failed (exit {r.returncode}); {log}:\n{tail}")
+    return log
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def twin_annotations(twin_dir):
+    """The annotation file `grace data synth` wrote (the scenes to batch)."""
+    for name in sorted(os.listdir(twin_dir)):
+        if name.endswith((".csv", ".jsonl")) and "annotation" in name:
+            return os.path.join(twin_dir, name)
+    for name in sorted(os.listdir(twin_dir)):
+        if name.endswith((".csv", ".jsonl")):
+            return os.path.join(twin_dir, name)
+    raise RuntimeError(f"no dataset file in {twin_dir}: {os.listdir(twin_dir)}")
+
+
+def synth_twin(cli, work, name, seed, scenes_per_robot):
+    """A small digital twin (grace data synth); returns its annotation file."""
+    twin = os.path.join(work, name)
+    run([cli, "data", "synth", "--seed", str(seed), "--out", twin, "--scenes-per-robot", str(scenes_per_robot),
+         "--generate"], work, "synth-" + name)
+    return twin_annotations(twin)
+
+
+def train_artifacts(cli, work, scenes, models_dir):
+    """gate.model and autoencoder.model in models_dir, trained quickly (LR
+    gate without CV; fewer autoencoder epochs when the trainer has the flag)."""
+    run([cli, "train", "gate", "--data", scenes, "--model", "lr", "--no-cv", "--candidates", "1",
+         "--out", os.path.join(models_dir, "gate.model")], work, "train-gate")
+    ae_help = run_help(cli, "train", "autoencoder")
+    if "--max-epochs" in ae_help.flags:
+        run([cli, "train", "autoencoder", "--data", scenes, "--llm", "flan-t5-xxl", "--max-epochs", "20",
+             "--out", os.path.join(models_dir, "autoencoder.model")], work, "train-ae")
+
+
+def records(path):
+    """The JSONL records `grace batch` wrote."""
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+def ok_records(path):
+    return sum(1 for r in records(path) if not r.get("error"))
+
+
+def by(result, label):
+    return {dict(k).get(label): v for k, v in result.items()}
+
+
+def total(result):
+    return sum(result.values())
+
+
+class PrometheusApi:
+    """Prometheus' HTTP API at base (http://127.0.0.1:PORT)."""
+
+    def __init__(self, base):
+        self.base = base
+
+    def ready(self):
+        try:
+            with urllib.request.urlopen(self.base + "/-/ready", timeout=1) as r:
+                return r.status == 200
+        except OSError:
+            return False
+
+    def api(self, path, **params):
+        url = self.base + "/api/v1/" + path + ("?" + urllib.parse.urlencode(params) if params else "")
+        try:
+            with urllib.request.urlopen(url, timeout=10) as r:
+                body = json.load(r)
+        except urllib.error.HTTPError as e:
+            body = json.load(e)
+        return body
+
+    def query(self, expr):
+        """{frozenset(labels): value} of an instant query; raises on a query error."""
+        body = self.api("query", query=expr)
+        if body.get("status") != "success":
+            raise ValueError(f"{expr}: {body.get('errorType')}: {body.get('error')}")
+        data = body["data"]
+        if data["resultType"] == "scalar":
+            return {frozenset(): float(data["result"][1])}
+        return {frozenset(s["metric"].items()): float(s["value"][1]) for s in data["result"]}
+
+    def wait_for(self, expr, predicate, timeout=30):
+        """Polls until predicate(result) holds; returns the last result."""
+        deadline = time.time() + timeout
+        while True:
+            result = self.query(expr)
+            if predicate(result) or time.time() > deadline:
+                return result
+            time.sleep(0.5)

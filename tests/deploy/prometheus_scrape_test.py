@@ -18,49 +18,24 @@ import math
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
 import time
-import urllib.parse
-import urllib.request
 
 import deploy_common as dc
+from deploy_common import by, check, total
 
 ROUTES = {"ROUTE_CERTAIN", "ROUTE_UNCERTAIN_CORRECTED", "ROUTE_UNCERTAIN_NEEDS_EXPLANATION"}
 SCENES_PER_ROBOT = 30  # 3 robots: 90 scenes per batch
-FAILURES = []
 
 
-def check(cond, message):
-    print(("ok   " if cond else "FAIL ") + message, flush=True)
-    if not cond:
-        FAILURES.append(message)
-    return cond
+class Prometheus(dc.PrometheusApi):
+    """/usr/bin/prometheus on a free loopback port, 1 s scrapes of targets."""
 
-
-def run(argv, work, name, timeout=300):
-    log = os.path.join(work, name + ".log")
-    with open(log, "w") as out:
-        r = subprocess.run(argv, stdout=out, stderr=subprocess.STDOUT, timeout=timeout)
-    if r.returncode != 0:
-        with open(log) as f:
-            tail = f.read()[-3000:]
-        raise RuntimeError(f"{' '.join(argv)} failed (exit {r.returncode}); {log}:\n{tail}")
-    return log
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Prometheus:
     def __init__(self, work, targets, rules):
-        self.port = free_port()
-        self.base = f"http://127.0.0.1:{self.port}"
+        self.port = dc.free_port()
+        super().__init__(f"http://127.0.0.1:{self.port}")
         cfg = {
             "global": {"scrape_interval": "1s", "evaluation_interval": "1s", "scrape_timeout": "900ms"},
             "rule_files": [rules],
@@ -77,45 +52,12 @@ class Prometheus:
             stdout=self.log, stderr=subprocess.STDOUT)
         deadline = time.time() + 30
         while time.time() < deadline:
-            try:
-                with urllib.request.urlopen(self.base + "/-/ready", timeout=1) as r:
-                    if r.status == 200:
-                        return
-            except OSError:
-                pass
+            if self.ready():
+                return
             if self.proc.poll() is not None:
                 break
             time.sleep(0.2)
         raise RuntimeError(f"prometheus did not get ready on port {self.port}; see {self.log.name}")
-
-    def api(self, path, **params):
-        url = self.base + "/api/v1/" + path + ("?" + urllib.parse.urlencode(params) if params else "")
-        try:
-            with urllib.request.urlopen(url, timeout=10) as r:
-                body = json.load(r)
-        except urllib.error.HTTPError as e:
-            body = json.load(e)
-        return body
-
-    def query(self, expr):
-        """{frozenset(labels): value} of an instant query; raises on a query error."""
-        body = self.api("query", query=expr)
-        if body.get("status") != "success":
-            raise ValueError(f"{expr}: {body.get('errorType')}: {body.get('error')}")
-        data = body["data"]
-        if data["resultType"] == "scalar":
-            return {frozenset(): float(data["result"][1])}
-        return {frozenset(s["metric"].items()): float(s["value"][1]) for s in data["result"]}
-
-    def wait_for(self, expr, predicate, timeout=30, what=None):
-        """Polls until predicate(result) holds; returns the last result."""
-        deadline = time.time() + timeout
-        result = {}
-        while True:
-            result = self.query(expr)
-            if predicate(result) or time.time() > deadline:
-                return result
-            time.sleep(0.5)
 
     def stop(self):
         self.proc.terminate()
@@ -124,14 +66,6 @@ class Prometheus:
         except subprocess.TimeoutExpired:
             self.proc.kill()
         self.log.close()
-
-
-def by(result, label):
-    return {dict(k).get(label): v for k, v in result.items()}
-
-
-def total(result):
-    return sum(result.values())
 
 
 def vm_rss_kib(pid):
@@ -164,18 +98,8 @@ def main():
     started = time.time()
     try:
         # Small twin and quickly trained artifacts, so the test stays fast.
-        twin = os.path.join(work, "twin")
-        run([cli, "data", "synth", "--seed", "5", "--out", twin, "--scenes-per-robot", str(SCENES_PER_ROBOT),
-             "--generate"], work, "synth")
-        scenes = twin_annotations(twin)
-        run([cli, "train", "gate", "--data", scenes, "--model", "lr", "--no-cv", "--candidates", "1",
-             "--out", os.path.join(stack_dir, "gate.model")], work, "train-gate")
-        # grace up trains what is missing with its defaults; fewer epochs when
-        # the trainer has the flag keep the test fast.
-        ae_help = dc.run_help(cli, "train", "autoencoder")
-        if "--max-epochs" in ae_help.flags:
-            run([cli, "train", "autoencoder", "--data", scenes, "--llm", "flan-t5-xxl", "--max-epochs", "20",
-                 "--out", os.path.join(stack_dir, "autoencoder.model")], work, "train-ae")
+        scenes = dc.synth_twin(cli, work, "twin", 5, SCENES_PER_ROBOT)
+        dc.train_artifacts(cli, work, scenes, stack_dir)
         print(f"artifacts ready after {time.time() - started:.1f} s", flush=True)
 
         procs = start_services(work, stack_dir)
@@ -201,16 +125,16 @@ def main():
         orch = f"127.0.0.1:{procs['orchestrator']['grpc']}"
         out1, out2 = os.path.join(work, "batch1.jsonl"), os.path.join(work, "batch2.jsonl")
         t0 = time.time()
-        run([cli, "batch", "--orchestrator", orch, "--in", scenes, "--out", out1, "--quiet", "--batch-size", "8",
+        dc.run([cli, "batch", "--orchestrator", orch, "--in", scenes, "--out", out1, "--quiet", "--batch-size", "8",
              "--summary-json", os.path.join(work, "summary1.json")], work, "batch1")
         batch1_s = time.time() - t0
         # Series appear on a service's first call; let Prometheus scrape them
         # before the second pass, so rates over the window see an increase.
         time.sleep(3)
         # The same scenes again: the LLM answers now come from the L1 cache.
-        run([cli, "batch", "--orchestrator", orch, "--in", scenes, "--out", out2, "--quiet", "--batch-size", "8",
+        dc.run([cli, "batch", "--orchestrator", orch, "--in", scenes, "--out", out2, "--quiet", "--batch-size", "8",
              "--summary-json", os.path.join(work, "summary2.json")], work, "batch2")
-        scored = sum(ok_records(p) for p in (out1, out2))
+        scored = sum(dc.ok_records(p) for p in (out1, out2))
         check(scored > 0, f"the two batches scored {scored} scenes (first took {batch1_s:.2f} s)")
         time.sleep(3)  # a few scrapes after the last call
         busy_rss = {n: vm_rss_kib(p["pid"]) for n, p in procs.items()}
@@ -302,8 +226,8 @@ def main():
             print("work dir kept: " + work)
         else:
             shutil.rmtree(work, ignore_errors=True)
-    if FAILURES:
-        print(f"{len(FAILURES)} check(s) failed")
+    if dc.FAILURES:
+        print(f"{len(dc.FAILURES)} check(s) failed")
         return 1
     return 0
 
@@ -377,26 +301,6 @@ def stop_services():
             p.kill()
             p.wait()
         log.close()
-
-
-def twin_annotations(twin_dir):
-    """The annotation file `grace data synth` wrote (the scenes to batch)."""
-    for name in sorted(os.listdir(twin_dir)):
-        if name.endswith((".csv", ".jsonl")) and "annotation" in name:
-            return os.path.join(twin_dir, name)
-    for name in sorted(os.listdir(twin_dir)):
-        if name.endswith((".csv", ".jsonl")):
-            return os.path.join(twin_dir, name)
-    raise RuntimeError(f"no dataset file in {twin_dir}: {os.listdir(twin_dir)}")
-
-
-def ok_records(path):
-    n = 0
-    with open(path) as f:
-        for line in f:
-            if line.strip() and not json.loads(line).get("error"):
-                n += 1
-    return n
 
 
 def check_dashboard(prom):

@@ -310,7 +310,8 @@ class DockerfileTest(unittest.TestCase):
                                                  f"{set(pkgs) - allowed}")
                         if "cmake --build" in args:
                             targets = re.search(r"--target ([\w\- ]+?)(?:&&|$)", args).group(1).split()
-                            self.assertEqual(set(targets), {s.binary, "grace"})
+                            self.assertEqual(set(targets), {x.binary for x in dc.SERVICES} | {"grace"},
+                                             "the shared build stage builds every service and the CLI")
                             self.assertIn("-DGRACE_TESTS=OFF", args)
                 final = [(i, a) for i, a, st in instrs if st == last]
                 kinds = dict(final)
@@ -325,6 +326,16 @@ class DockerfileTest(unittest.TestCase):
                 self.assertEqual(dc.port_of(env["GRACE_METRICS_LISTEN"]), s.metrics_port)
                 copied = {a.split()[-1] for i, a in final if i == "COPY"}
                 self.assertEqual(copied, {f"/usr/local/bin/{s.binary}", "/usr/local/bin/grace"})
+
+    def test_build_stage_is_shared(self):
+        """Byte for byte the same build stage in the four Dockerfiles, so the
+        layer cache compiles the project once for all images."""
+        stages = {}
+        for s in dc.SERVICES:
+            stages[s.name] = [(i, a) for i, a, st in parse_dockerfile(s.dockerfile) if st == 0]
+        first = dc.SERVICES[0].name
+        for name, stage in stages.items():
+            self.assertEqual(stage, stages[first], f"docker/{name}.Dockerfile's build stage differs from {first}'s")
 
     def test_dockerignore_keeps_build_trees_out(self):
         for path in ("build", "build-ops/services/gate/grace-gate", ".git", "tests/deploy"):
