@@ -78,6 +78,7 @@ host_aptopts() {
   apt-config dump | awk '$1 == "Acquire::Check-Valid-Until" || $1 == "Acquire::Check-Date" {print $1 " " $2}'
 }
 
+# shellcheck disable=SC2016  # "$1" in the hooks is the chroot, expanded by mmdebstrap
 cmd_base() {
   local missing=() image
   for image in "${base_images[@]}"; do
@@ -98,7 +99,10 @@ cmd_base() {
     --dpkgopt='path-exclude=/usr/share/locale/*' --dpkgopt='path-include=/usr/share/locale/locale.alias'
     --dpkgopt='path-exclude=/usr/share/lintian/*' --dpkgopt='path-exclude=/usr/share/linda/*'
     # ... and its apt settings (no packages or caches left in the layers).
-    --customize-hook="upload $repo/docker/podman/apt-docker-image.conf /etc/apt/apt.conf.d/docker-image")
+    # They tell apt to keep no binary caches, so apt-get clean in mmdebstrap's
+    # cleanup no longer knows to remove the ones made so far.
+    --customize-hook="upload $repo/docker/podman/apt-docker-image.conf /etc/apt/apt.conf.d/docker-image"
+    --customize-hook='rm -f "$1"/var/cache/apt/*.bin')
   local opt
   while IFS= read -r opt; do args+=(--aptopt="$opt"); done < <(host_aptopts)
   # The host's own sources (same mirror, updates and security), if it has
@@ -107,7 +111,6 @@ cmd_base() {
   local sources=()
   if [ -f /etc/apt/sources.list.d/debian.sources ]; then
     sources=(/etc/apt/sources.list.d/debian.sources)
-    # shellcheck disable=SC2016  # $1 is the chroot, expanded by mmdebstrap
     [ -d /var/lib/apt/lists ] && args+=(--setup-hook='mkdir -p "$1/var/lib/apt/lists"'
       --setup-hook='sync-in /var/lib/apt/lists /var/lib/apt/lists')
   fi

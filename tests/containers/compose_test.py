@@ -188,6 +188,16 @@ def check_prometheus(prom, scored):
     check(rules and not bad, f"the {len(rules)} rules of alerts.yml load and evaluate: {bad}")
 
 
+def in_order(text, *needles):
+    at = 0
+    for n in needles:
+        at = text.find(n, at)
+        if at < 0:
+            return False
+        at += len(n)
+    return True
+
+
 def drain(stack, cli, orch, scenes, work):
     """Stops the stack service by service (as `docker compose stop` does,
     dependents first) while a batch is in flight."""
@@ -221,8 +231,8 @@ def drain(stack, cli, orch, scenes, work):
         check(state["ExitCode"] == 0 and not state.get("OOMKilled") and stop_s[s.name] < limit,
               f"{s.name}: SIGTERM -> exit {state['ExitCode']} after {stop_s[s.name]:.2f} s "
               f"(stop_grace_period {limit:.0f} s)")
-        check("SIGTERM: draining in-flight calls" in logs and "health: NOT_SERVING" in logs and " stopped" in logs,
-              f"{s.name}: logged the drain (SIGTERM, NOT_SERVING, stopped)")
+        check(in_order(logs, "SIGTERM: draining in-flight calls", "health: NOT_SERVING", f"{s.name} stopped"),
+              f"{s.name}: logged the drain in order (SIGTERM, NOT_SERVING, stopped)")
     recs = dc.records(out) if os.path.exists(out) else []
     ok = [r for r in recs if not r.get("error")]
     codes = {r["error"]["code"] for r in recs if r.get("error")}
