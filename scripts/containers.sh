@@ -146,6 +146,11 @@ binary_path() {  # the build-tree path of a service's binary
 
 cmd_build_host() {
   need_base
+  # The binaries load the host's shared libraries; the image installs the
+  # same Debian release's packages, so the host must be that release.
+  local codename
+  codename=$(sed -n "s/^VERSION_CODENAME=//p" /etc/os-release)
+  [ "$codename" = bookworm ] || die "build-host needs a Debian bookworm host (this is ${codename:-unknown}); use build"
   local ctx=$build/containers/context s
   for s in "${services[@]}"; do
     [ -x "$build/$(binary_path "$s")" ] || die "$build/$(binary_path "$s") is not built (GRACE_BUILD_DIR=$build bash scripts/setup.sh)"
