@@ -21,12 +21,16 @@
    stop_grace_period after logging the drain, and each scene of a batch in
    flight during the stop is either answered or refused with UNAVAILABLE.
 
+GRACE_CONTAINERS_BUILD=none GRACE_IMAGE_TAG=0.1.0 runs the stack on the images
+that `scripts/containers.sh build` made (the multi-stage Dockerfiles) instead.
+
 Skips (exit 77) with the reason when the binaries are not built, when podman
 or mmdebstrap cannot be installed, when the base image cannot be made (no
 Debian mirror), or when podman cannot run a container here. Prints the time
 of each phase (cold = tools + base image + images; warm = images cached).
 GRACE_KEEP_WORK=1 keeps the working directory."""
 
+import datetime
 import json
 import os
 import shutil
@@ -85,7 +89,13 @@ def prepare_images(work, timings):
                    check=False, env=script_env())
     if probe.returncode != 0:
         dc.skip(f"podman cannot run a container here: {probe.stderr.strip()[-1500:]}")
-    for step in ("build-host", "stand-ins"):
+    steps = ["build-host", "stand-ins"]
+    if os.environ.get("GRACE_CONTAINERS_BUILD") == "none":
+        steps.remove("build-host")  # the images of `scripts/containers.sh build`, already there
+        for s in dc.SERVICES:
+            if podman("image", "exists", f"grace-{s.name}:{TAG}", check=False, env=script_env()).returncode != 0:
+                raise RuntimeError(f"GRACE_CONTAINERS_BUILD=none, but there is no image grace-{s.name}:{TAG}")
+    for step in steps:
         ok, seconds, tail = script(work, step)
         timings[step] = seconds
         if not ok:
@@ -198,6 +208,22 @@ def in_order(text, *needles):
     return True
 
 
+def drain_ms(logs, service):
+    """Milliseconds from the SIGTERM log line to the "stopped" one (spdlog
+    timestamps), or None."""
+    stamps = {}
+    for line in logs.splitlines():
+        for key, needle in (("term", "SIGTERM: draining"), ("stopped", f"{service} stopped")):
+            if needle in line:
+                try:
+                    stamps[key] = datetime.datetime.fromisoformat(line.split()[0])
+                except ValueError:
+                    pass
+    if len(stamps) < 2:
+        return None
+    return (stamps["stopped"] - stamps["term"]).total_seconds() * 1000
+
+
 def drain(stack, cli, orch, scenes, work):
     """Stops the stack service by service (as `docker compose stop` does,
     dependents first) while a batch is in flight."""
@@ -223,6 +249,8 @@ def drain(stack, cli, orch, scenes, work):
         batch.wait()
     log.close()
     print("stop seconds: " + json.dumps({k: round(v, 2) for k, v in stop_s.items()}), flush=True)
+    in_process = {s.name: drain_ms(stack.logs(s.name), s.name) for s in dc.SERVICES}
+    print("SIGTERM to stopped, in the service (ms): " + json.dumps(in_process), flush=True)
     for s in dc.SERVICES:
         state = stack.inspect(s.name)["State"]
         grace_s = dc.load_yaml_docs(os.path.join(dc.DEPLOY, "compose.yaml"))[0]["services"][s.name]
