@@ -276,8 +276,8 @@ def drain(stack, cli, orch, scenes, work):
     # Known defect, seen in about 1 of 6 runs here: up to one round of calls
     # (concurrency x batch size) in flight at the orchestrator's SIGTERM ends
     # CANCELLED (bare message, 14 ms from SIGTERM to stopped) instead of
-    # answered: its drain (callback API, Server::Shutdown with a deadline)
-    # does not always wait for them. Tolerated up to that bound, and printed,
+    # answered; the cause in the drain (callback API, Server::Shutdown with a
+    # deadline) is not established. Tolerated up to that bound, and printed,
     # until the drain is fixed; anything more fails. Remove the tolerance then.
     cancelled = [i for i, r in enumerate(recs) if r.get("error") and r["error"]["code"] == "CANCELLED"]
     if cancelled:
