@@ -73,7 +73,7 @@ cmd_tools() {
 }
 
 # apt options of the host that the images need too (the development machines'
-# mirror is a snapshot whose Release files are past their Valid-Until).
+# apt accepts Release files past their Valid-Until date: a snapshot mirror).
 host_aptopts() {
   apt-config dump | awk '$1 == "Acquire::Check-Valid-Until" || $1 == "Acquire::Check-Date" {print $1 " " $2}'
 }
