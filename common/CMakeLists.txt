@@ -1,6 +1,7 @@
 add_library(grace_core STATIC core/status.cc core/schema.cc core/explanation.cc)
 target_link_libraries(grace_core PUBLIC Threads::Threads)
 
+add_subdirectory(security)
 foreach(dir data ml llm rpc)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})

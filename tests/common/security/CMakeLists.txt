@@ -1,0 +1,1 @@
+grace_add_test(security_test SOURCES security_test.cc LIBS grace_security OpenSSL::Crypto)
