@@ -11,7 +11,7 @@ endif()
 add_executable(grace grace/main.cc ${grace_cmd_sources})
 # Libraries the command groups use; a group's library is linked once it exists.
 target_link_libraries(grace PRIVATE grace_cli_support nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
-foreach(lib grace_data grace_ml grace_nn grace_llm grace_rpc grace_proto grace_clients grace_gate_service grace_autoencoder_service grace_orchestrator_service grace_llm_service)
+foreach(lib grace_security grace_data grace_ml grace_nn grace_llm grace_rpc grace_proto grace_clients grace_gate_service grace_autoencoder_service grace_orchestrator_service grace_llm_service)
   if(TARGET ${lib})
     target_link_libraries(grace PRIVATE ${lib})
   endif()

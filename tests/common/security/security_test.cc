@@ -12,6 +12,13 @@
 #include "common/security/client_table.h"
 #include "common/security/digest.h"
 #include "common/security/permissions.h"
+#include "common/security/stack_credentials.h"
+
+#include <sys/stat.h>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
 
 namespace grace::security {
 namespace {
@@ -182,6 +189,58 @@ TEST(Certificates, IssuedCertificatesVerifyAgainstTheirCaOnly) {
   EXPECT_TRUE(Verifies(ca->pem().certificate, again->certificate, X509_PURPOSE_SSL_SERVER));
   EXPECT_FALSE(CertificateAuthority::FromPem(*server).ok());  // not a CA
   EXPECT_FALSE(ca->Issue({.common_name = "y", .ip_addresses = {"not-an-ip"}, .server = true}).ok());
+}
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+TEST(StackCredentials, WritesAConsistentSetAndKeepsAnExistingOne) {
+  const std::string dir =
+      (std::filesystem::temp_directory_path() / ("grace-stack-creds-" + std::to_string(std::random_device()()))).string();
+  auto paths = WriteStackCredentials({.dir = dir, .days = 2, .extra_dns = {"robots.example"}, .tokens = true});
+  ASSERT_TRUE(paths.ok()) << paths.status().ToString();
+  const std::string ca = ReadAll(paths->ca);
+  for (const char* s : kStackServices) {
+    const std::string cert = ReadAll(paths->Cert(s));
+    EXPECT_TRUE(Verifies(ca, cert, X509_PURPOSE_SSL_SERVER)) << s;
+    EXPECT_TRUE(CheckKeyPair(cert, ReadAll(paths->Key(s)), s).ok()) << s;
+    auto names = SubjectAltNames(cert);
+    ASSERT_TRUE(names.ok());
+    EXPECT_THAT(*names, ::testing::IsSupersetOf({std::string("localhost"), std::string("127.0.0.1"),
+                                                 "grace-" + std::string(s) + ".grace.svc.cluster.local",
+                                                 std::string("robots.example")}));
+    struct stat st {};
+    ASSERT_EQ(stat(paths->Key(s).c_str(), &st), 0);
+    EXPECT_EQ(st.st_mode & 0777, 0600u) << s;
+  }
+  EXPECT_TRUE(Verifies(ca, ReadAll(paths->Cert("orchestrator")), X509_PURPOSE_SSL_CLIENT));
+  EXPECT_FALSE(Verifies(ca, ReadAll(paths->Cert("gate")), X509_PURPOSE_SSL_CLIENT));
+  EXPECT_TRUE(Verifies(ca, ReadAll(paths->client_cert), X509_PURPOSE_SSL_CLIENT));
+  // The token table knows the tokens by digest and the orchestrator by name.
+  auto table = ClientTable::Load(paths->tokens);
+  ASSERT_TRUE(table.ok()) << table.status().ToString();
+  std::string client_token = ReadAll(paths->client_token);
+  client_token.pop_back();
+  const Client* client = table->FindByToken(client_token);
+  ASSERT_NE(client, nullptr);
+  EXPECT_EQ(client->permissions.ToString(), "assess,explain");
+  EXPECT_EQ(ReadAll(paths->tokens).find(client_token), std::string::npos);
+  ASSERT_NE(table->FindBySan(kOrchestratorIdentity), nullptr);
+  EXPECT_EQ(table->FindBySan(kOrchestratorIdentity)->permissions.ToString(), "internal");
+  // Run again: nothing is replaced.
+  auto again = WriteStackCredentials({.dir = dir, .days = 2, .tokens = true});
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(ReadAll(paths->ca), ca);
+  // An incomplete set is refused rather than mixed with a new CA.
+  std::filesystem::remove(paths->Key("gate"));
+  EXPECT_EQ(WriteStackCredentials({.dir = dir, .days = 2}).status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(WriteStackCredentials({.dir = dir, .days = 2, .overwrite = true}).ok());
+  EXPECT_NE(ReadAll(paths->ca), ca);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
