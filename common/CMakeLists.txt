@@ -9,6 +9,7 @@
 add_library(grace_core STATIC core/status.cc core/schema.cc core/explanation.cc)
 target_link_libraries(grace_core PUBLIC Threads::Threads)
 
+add_subdirectory(security)
 add_subdirectory(data)
 add_subdirectory(ml)
 add_subdirectory(eval)

@@ -16,6 +16,7 @@ endfunction()
 grace_add_test(core_test SOURCES common/core/schema_test.cc common/core/explanation_test.cc
                LIBS grace_core)
 
+add_subdirectory(common/security)
 add_subdirectory(common/data)
 add_subdirectory(common/ml)
 add_subdirectory(common/eval)

@@ -8,8 +8,8 @@ target_link_libraries(grace_cli_support PUBLIC CLI11::CLI11 grace_core)
 add_subdirectory(grace/client ${CMAKE_CURRENT_BINARY_DIR}/grace_client)
 add_executable(grace grace/main.cc ${grace_cmd_sources})
 # What the command groups include: datasets and research (data, train, eval),
-# the served models (explain), the LLM library (llm), the clients. No
-# service library: the commands talk to services over gRPC.
+# the served models (explain), the LLM library (llm), credentials (certs),
+# the clients. No service library: the commands talk to services over gRPC.
 target_link_libraries(grace PRIVATE grace_cli_support grace_clients grace_data grace_data_llm_results grace_eval
-                      grace_ml_gate grace_ml_nn grace_llm grace_rpc grace_api_convert grace_proto
+                      grace_ml_gate grace_ml_nn grace_llm grace_rpc grace_security grace_api_convert grace_proto
                       nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
