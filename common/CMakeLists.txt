@@ -6,6 +6,7 @@
 #   llm/   grace_llm         prompts, backends, top-k cache
 #   rpc/   grace_rpc         server bootstrap, channels
 #   api/   grace_api_convert proto <-> core conversions
+#   security/ grace_security  token digests, client table, permissions, private CA
 add_library(grace_core STATIC core/status.cc core/schema.cc core/explanation.cc)
 target_link_libraries(grace_core PUBLIC Threads::Threads)
 
