@@ -1,4 +1,4 @@
-add_library(grace_core STATIC core/status.cc core/schema.cc core/explanation.cc)
+add_library(grace_core STATIC core/status.cc core/schema.cc core/explanation.cc core/slot_scores.cc)
 target_link_libraries(grace_core PUBLIC Threads::Threads)
 
 foreach(dir data ml llm rpc)

@@ -14,9 +14,9 @@ function(grace_add_test name)
 endfunction()
 
 grace_add_test(core_test SOURCES common/core/schema_test.cc common/core/explanation_test.cc
-               LIBS grace_core)
+               common/core/slot_scores_test.cc LIBS grace_core)
 
-foreach(dir common/data common/ml common/llm common/rpc services/gate services/llm services/autoencoder services/orchestrator tools integration deploy)
+foreach(dir common/data common/ml common/llm common/api common/rpc services/gate services/llm services/autoencoder services/orchestrator tools integration deploy)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -14,8 +14,7 @@ std::string Str(std::string_view s) { return std::string(s); }
 
 StatusOr<core::Scene> SceneFromProtoUnvalidated(const grace::v1::Scene& proto, std::string_view field) {
   const std::string f(field);
-  auto robot = RobotFromProto(proto.robot(), f + ".robot");
-  if (!robot.ok()) return robot.status();
+  GRACE_ASSIGN_OR_RETURN(const core::Robot robot, RobotFromProto(proto.robot(), f + ".robot"));
   const bool by_list = proto.features_size() > 0;
   const bool by_name = proto.features_by_name_size() > 0;
   if (by_list && by_name) {
@@ -26,13 +25,13 @@ StatusOr<core::Scene> SceneFromProtoUnvalidated(const grace::v1::Scene& proto, s
                            " values (or features_by_name)");
   }
   if (by_list) {
-    return core::SceneFromFeatures(proto.scene_id(), *robot,
+    return core::SceneFromFeatures(proto.scene_id(), robot,
                                    std::span<const double>(proto.features().data(), proto.features_size()),
                                    f + ".features");
   }
   core::Scene scene;
   scene.id = proto.scene_id();
-  scene.robot = *robot;
+  scene.robot = robot;
   std::array<bool, core::kSceneFeatureCount> seen{};
   // Sorted so that the first bad name reported does not depend on map order.
   std::vector<std::pair<std::string, double>> entries(proto.features_by_name().begin(),
@@ -58,9 +57,8 @@ StatusOr<core::Scene> SceneFromProtoUnvalidated(const grace::v1::Scene& proto, s
 }
 
 StatusOr<core::Scene> SceneFromProto(const grace::v1::Scene& proto, std::string_view field) {
-  auto scene = SceneFromProtoUnvalidated(proto, field);
-  if (!scene.ok()) return scene;
-  GRACE_RETURN_IF_ERROR(core::ValidateScene(*scene, field));
+  GRACE_ASSIGN_OR_RETURN(core::Scene scene, SceneFromProtoUnvalidated(proto, field));
+  GRACE_RETURN_IF_ERROR(core::ValidateScene(scene, field));
   return scene;
 }
 
@@ -118,9 +116,8 @@ StatusOr<core::Labels> LabelsFromProto(
   for (int i = 0; i < labels.size(); ++i) {
     const auto& label = labels[i];
     const std::string where = Str(field) + "[" + std::to_string(i) + "]";
-    auto category = CategoryFromProto(label.category(), where + ".category");
-    if (!category.ok()) return category.status();
-    const int c = static_cast<int>(*category);
+    GRACE_ASSIGN_OR_RETURN(const core::Category category, CategoryFromProto(label.category(), where + ".category"));
+    const int c = static_cast<int>(category);
     if (seen[c]) {
       return InvalidArgument(where + ": category " + Str(core::Categories()[c].key) + " given twice");
     }
@@ -154,6 +151,29 @@ void LabelsToProto(const core::Labels& labels, std::optional<std::span<const dou
     label->set_pole(PoleOf(labels[c]));
     label->set_probability(probability ? (*probability)[c] : std::max(labels[c], 1.0 - labels[c]));
   }
+}
+
+Status CanonicalLabels(const google::protobuf::RepeatedPtrField<grace::v1::ExplanationLabel>& labels,
+                       std::string_view field, LabelProbability probability,
+                       google::protobuf::RepeatedPtrField<grace::v1::ExplanationLabel>* out) {
+  GRACE_ASSIGN_OR_RETURN(const core::Labels values, LabelsFromProto(labels, field));
+  if (probability == LabelProbability::kFromValue) {
+    LabelsToProto(values, std::nullopt, out);
+    return Status::Ok();
+  }
+  std::array<double, core::kCategoryCount> given;
+  for (int c = 0; c < core::kCategoryCount; ++c) given[c] = std::max(values[c], 1.0 - values[c]);
+  // LabelsFromProto has checked that every category is known and given once.
+  for (const auto& label : labels) {
+    if (label.probability() > 0) given[label.category() - 1] = label.probability();
+  }
+  LabelsToProto(values, std::span<const double, core::kCategoryCount>(given), out);
+  return Status::Ok();
+}
+
+void StatusToProto(const Status& status, grace::v1::ItemError* error) {
+  error->set_code(static_cast<int>(status.code()));
+  error->set_message(status.message());
 }
 
 }  // namespace grace::api

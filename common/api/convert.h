@@ -52,4 +52,20 @@ StatusOr<core::Labels> LabelsFromProto(
 void LabelsToProto(const core::Labels& labels, std::optional<std::span<const double, core::kCategoryCount>> probability,
                    google::protobuf::RepeatedPtrField<grace::v1::ExplanationLabel>* out);
 
+// Where the probability of a label written by CanonicalLabels comes from.
+enum class LabelProbability {
+  kFromValue,  // max(v, 1 - v), whatever the input says
+  kKeepGiven,  // the input's probability when above 0 (a labeller's confidence), else max(v, 1 - v)
+};
+// The seven labels in category order (as LabelsToProto writes them) from a
+// list that may name fewer (read as LabelsFromProto reads it, same messages).
+// The one conversion an explanation goes through in the orchestrator: the
+// result is what the autoencoder gets and what the answer reports.
+Status CanonicalLabels(const google::protobuf::RepeatedPtrField<grace::v1::ExplanationLabel>& labels,
+                       std::string_view field, LabelProbability probability,
+                       google::protobuf::RepeatedPtrField<grace::v1::ExplanationLabel>* out);
+
+// A failed item of a batch or stream answer: the Status's code and message.
+void StatusToProto(const Status& status, grace::v1::ItemError* error);
+
 }  // namespace grace::api

@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "common/api/convert.h"
+#include "common/api/model_info.h"
 #include "common/core/explanation.h"
 #include "common/rpc/channel.h"
 #include "common/rpc/grpc_status.h"
@@ -64,17 +65,11 @@ void AddScores(const Eigen::MatrixXf& scores, int row, const std::vector<core::A
 }
 
 void FillModelInfo(const rpc::Reloadable<ml::GraceModel>::Loaded& loaded, grace::v1::ModelInfo* info) {
-  info->set_service("autoencoder");
-  info->set_model_id(loaded.model->model_id());
-  info->set_build_version(GRACE_VERSION);
-  info->set_loaded_at_unix_ms(loaded.loaded_at_unix_ms);
-  auto& details = *info->mutable_details();
-  for (const auto& [key, value] : loaded.model->metadata().items()) {
-    details[key] = value.is_string() ? value.get<std::string>() : value.dump();
-  }
+  api::ModelDetails details = api::MetadataDetails(loaded.model->metadata());
   details["dataset_kind"] = KindName(loaded.model->kind());
   details["slots"] = std::to_string(loaded.model->slot_count());
   details["has_explanations"] = loaded.model->has_explanations() ? "true" : "false";
+  api::FillModelInfo("autoencoder", loaded.model->model_id(), loaded.loaded_at_unix_ms, details, info);
 }
 
 // A kind mismatch (FAILED_PRECONDITION) names the model to replace.

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 
 #include "common/api/convert.h"
+#include "common/api/model_info.h"
 #include "common/rpc/channel.h"
 #include "common/rpc/grpc_status.h"
 
@@ -80,19 +81,11 @@ grpc::ServerUnaryReactor* GateService::GetModelInfo(grpc::CallbackServerContext*
     return reactor;
   }
   const ml::GatePredictor& model = *loaded->model;
-  response->set_service("gate");
-  response->set_model_id(model.model_id());
-  response->set_build_version(GRACE_VERSION);
-  response->set_loaded_at_unix_ms(loaded->loaded_at_unix_ms);
-  auto& details = *response->mutable_details();
-  if (model.metadata().is_object()) {
-    for (const auto& [key, value] : model.metadata().items()) {
-      details[key] = value.is_string() ? value.get<std::string>() : value.dump();
-    }
-  }
+  api::ModelDetails details = api::MetadataDetails(model.metadata());
   details["family"] = model.family();
   details["threshold"] = std::to_string(model.threshold());
   details["dataset_kind"] = std::string(core::DatasetKindName(model.kind()));
+  api::FillModelInfo("gate", model.model_id(), loaded->loaded_at_unix_ms, details, response);
   reactor->Finish(grpc::Status::OK);
   return reactor;
 }

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/api/convert.h"
+#include "common/api/model_info.h"
 #include "common/rpc/channel.h"
 #include "common/rpc/grpc_status.h"
 
@@ -84,11 +85,7 @@ grpc::Status LlmService::LabelExplanation(grpc::ServerContext*, const grace::v1:
 grpc::Status LlmService::GetModelInfo(grpc::ServerContext*, const grace::v1::GetModelInfoRequest*,
                                       grace::v1::ModelInfo* response) {
   const auto d = scorer_->Describe();
-  response->set_service("llm");
-  response->set_model_id(d.model_id);
-  response->set_build_version(GRACE_VERSION);
-  response->set_loaded_at_unix_ms(d.loaded_at_unix_ms);
-  for (const auto& [k, v] : d.details) (*response->mutable_details())[k] = v;
+  api::FillModelInfo("llm", d.model_id, d.loaded_at_unix_ms, d.details, response);
   return grpc::Status::OK;
 }
 

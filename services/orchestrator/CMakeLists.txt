@@ -1,6 +1,8 @@
 # grace-orchestrator: the robots' API. grace_orchestrator_service holds the
 # routing and the gRPC adapter, so tests run it in-process.
-add_library(grace_orchestrator_service STATIC backends.cc assessor.cc orchestrator_service.cc)
+add_library(grace_orchestrator_service STATIC
+  backends.cc backend_call.cc assess_item.cc group_assessment.cc assessor.cc assess_stream.cc explain.cc
+  stack_model_info.cc orchestrator_service.cc)
 target_link_libraries(grace_orchestrator_service PUBLIC grace_api_convert grace_rpc grace_proto)
 add_executable(grace-orchestrator main.cc)
 target_link_libraries(grace-orchestrator PRIVATE grace_orchestrator_service)

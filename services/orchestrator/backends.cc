@@ -1,6 +1,7 @@
 #include "services/orchestrator/backends.h"
 
 #include "common/rpc/channel.h"
+#include "common/rpc/grpc_status.h"
 #include "common/rpc/metrics.h"
 
 namespace grace::services::orchestrator {
@@ -23,7 +24,8 @@ StatusOr<std::unique_ptr<Backends>> Backends::Create(const BackendTargets& targe
   std::array<std::shared_ptr<grpc::Channel>, kBackendCount> channels;
   for (int i = 0; i < kBackendCount; ++i) {
     auto channel = rpc::MakeChannel(b->targets_[i], kServices[i]);
-    if (!channel.ok()) return channel.status().WithContext(std::string(kFlags[i]));
+    // The message names the flag: "--gate: ...".
+    if (!channel.ok()) return channel.status().WithContext(kFlags[i]);
     channels[i] = std::move(*channel);
   }
   b->gate_channel_ = channels[0];
@@ -92,7 +94,7 @@ Status Backends::Describe(Backend backend, const grpc::Status& status) const {
     case grpc::StatusCode::UNIMPLEMENTED:
       return FailedPrecondition(where + " does not serve " + std::string(kServices[i]) + ": " + msg);
     default:
-      return Status(static_cast<StatusCode>(status.error_code()), std::string(kNames[i]) + ": " + msg);
+      return rpc::FromGrpc(status, kNames[i]);
   }
 }
 

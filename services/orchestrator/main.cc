@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
     spdlog::critical("{}", s.message());
     return 1;
   }
-  spdlog::info("backends: --gate {} --llm {} --ae {} (backend timeout {} ms)", targets.gate, targets.llm,
+  spdlog::info("backends: --gate {} --llm {} --autoencoder {} (backend timeout {} ms)", targets.gate, targets.llm,
                targets.autoencoder, backend_timeout_ms);
   server.OnReload([] { spdlog::info("SIGHUP: the orchestrator has no model to reload"); });
   // No model of its own: ready once listening. Backend health is each

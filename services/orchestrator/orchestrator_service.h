@@ -1,7 +1,9 @@
 // grace-orchestrator: the robots' API (grace.v1.OrchestratorService). Assess
 // in unary, batch and bidirectional-stream form (all through one Assessor),
-// Explain (the autoencoder's c1 path) and GetModelInfo (the backends'
-// model ids). Handlers never block a thread: backend calls are async.
+// Explain (the autoencoder's c1 path, explain.h) and GetModelInfo (the
+// backends' model ids, stack_model_info.h). Each handler hands its request
+// to one of those and finishes with what comes back; none blocks a thread
+// (backend calls are async, backend_call.h).
 #pragma once
 
 #include <memory>

@@ -40,7 +40,7 @@ class OrchestratorTest : public ::testing::Test {
     testing::WriteTinyAe(dir_ + "/ae.json", "ae-tiny", 3);
     gate_server_ = std::make_unique<testing::LoopbackServer>(&gate_);
     llm_server_ = std::make_unique<testing::LoopbackServer>(&llm_);
-    ae_ = std::make_unique<ae::AutoencoderService>(dir_ + "/ae.json", nullptr);
+    ae_ = std::make_unique<autoencoder::AutoencoderService>(dir_ + "/ae.json", nullptr);
     ASSERT_TRUE(ae_->Load().ok());
     ae_server_ = std::make_unique<testing::LoopbackServer>(ae_.get());
   }
@@ -84,7 +84,7 @@ class OrchestratorTest : public ::testing::Test {
   testing::FakeGate gate_;
   testing::FakeLlm llm_;
   std::unique_ptr<testing::LoopbackServer> gate_server_, llm_server_;
-  std::unique_ptr<ae::AutoencoderService> ae_;
+  std::unique_ptr<autoencoder::AutoencoderService> ae_;
   std::unique_ptr<testing::LoopbackServer> ae_server_;
   std::shared_ptr<prometheus::Registry> registry_ = std::make_shared<prometheus::Registry>();
   std::unique_ptr<testing::LoopbackServer> server_;
@@ -146,7 +146,7 @@ TEST_F(OrchestratorTest, UncertainWithLabelsIsCorrectedByTheAutoencoder) {
   *item->mutable_llm_scores() = resp.llm_scores();
   *item->mutable_explanation()->mutable_labels() = resp.explanation_used();
   grace::v1::CorrectResponse expected;
-  ASSERT_TRUE(ae::CorrectBatch(*ae_->current()->model, direct, &expected).ok());
+  ASSERT_TRUE(autoencoder::CorrectBatch(*ae_->current()->model, direct, &expected).ok());
   for (int i = 0; i < 8; ++i) {
     EXPECT_EQ(resp.corrected_scores(i).action(), expected.items(0).corrected_scores(i).action());
     EXPECT_DOUBLE_EQ(resp.corrected_scores(i).score(), expected.items(0).corrected_scores(i).score());
@@ -367,20 +367,21 @@ TEST_F(OrchestratorTest, BackendTimeoutAppliesWhenTheClientSetsNoDeadline) {
   llm_.delay_ms = 0;
 }
 
+// A port nothing listens on: bind one, then close it.
+int DeadPort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  EXPECT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  socklen_t len = sizeof(addr);
+  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  close(fd);
+  return ntohs(addr.sin_port);
+}
+
 TEST_F(OrchestratorTest, UnreachableBackendIsUnavailableNamingTheFlag) {
-  // A port nothing listens on: bind one, then close it.
-  int dead_port = 0;
-  {
-    const int fd = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
-    socklen_t len = sizeof(addr);
-    getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-    dead_port = ntohs(addr.sin_port);
-    close(fd);
-  }
+  const int dead_port = DeadPort();
   StartOrchestrator({}, "127.0.0.1:" + std::to_string(dead_port));
   AssessResponse resp;
   const grpc::Status s = Assess(Request("c1"), &resp, 3s);
@@ -429,6 +430,38 @@ TEST_F(OrchestratorTest, ModelInfoReportsTheBackendsModels) {
   EXPECT_EQ(info.model_id(), "gate=fake-gate-1;llm=fake-llm;autoencoder=ae-tiny");
   EXPECT_EQ(info.details().at("autoencoder_model_id"), "ae-tiny");
   EXPECT_EQ(info.details().at("gate_target"), gate_server_->target());
+}
+
+TEST_F(OrchestratorTest, ModelInfoNamesABackendThatDoesNotAnswer) {
+  const std::string dead = "127.0.0.1:" + std::to_string(DeadPort());
+  StartOrchestrator({}, dead);
+  grace::v1::ModelInfo info;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(stub_->GetModelInfo(&ctx, {}, &info).ok());
+  EXPECT_EQ(info.model_id(), "gate=fake-gate-1;llm=?;autoencoder=ae-tiny");
+  EXPECT_EQ(info.build_version(), GRACE_VERSION);
+  EXPECT_EQ(info.details().at("llm_target"), dead);
+  EXPECT_EQ(info.details().count("llm_model_id"), 0u);
+  EXPECT_NE(info.details().at("llm_error").find("llm backend (--llm " + dead), std::string::npos)
+      << info.details().at("llm_error");
+}
+
+TEST_F(OrchestratorTest, ExplainNamesAMissingHumanScore) {
+  StartOrchestrator();
+  grace::v1::ExplainScoresRequest req;
+  *req.mutable_scene() = testing::MakeScene("e2", 2, 1.0, /*circle=*/true);
+  for (core::Action a : core::SceneActions(core::DatasetKind::kMannersDb, true)) {
+    if (a == core::Action::kCarryDrinks) continue;
+    auto* s = req.add_human_scores();
+    s->set_action(static_cast<grace::v1::Action>(a));
+    s->set_score(3);
+  }
+  grace::v1::ExplainScoresResponse resp;
+  grpc::ClientContext ctx;
+  const grpc::Status s = stub_->Explain(&ctx, req, &resp);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(s.error_message(),
+            "human_scores is missing ACTION_CARRY_DRINKS; give one score for each of the scene's 8 actions");
 }
 
 }  // namespace

@@ -1,0 +1,73 @@
+// One AssessStream call: reads requests while at most stream_window are in
+// flight, writes answers in request order. Requests are assessed in groups:
+// while kGroupsInFlight groups of this stream are at the backends, newly
+// read requests wait and then go together (one gate and one llm call for all
+// of them), so a busy stream gets the batch form's cost per scene and an
+// idle one the unary form's latency. Deletes itself when gRPC is done with it
+// and no assessment still refers to its entries.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include <grpcpp/grpcpp.h>
+
+#include "grace/v1/orchestrator.pb.h"
+#include "services/orchestrator/assess_item.h"
+#include "services/orchestrator/assessor.h"
+
+namespace grace::services::orchestrator {
+
+class AssessStreamReactor final
+    : public grpc::ServerBidiReactor<grace::v1::AssessRequest, grace::v1::AssessResponse> {
+ public:
+  // Starts reading; the assessor must outlive the call.
+  AssessStreamReactor(Assessor* assessor, grpc::CallbackServerContext* context);
+
+  void OnReadDone(bool ok) override;
+  void OnWriteDone(bool ok) override;
+  void OnDone() override { Unref(); }
+
+ private:
+  // One request of the stream, from its read until its answer is written.
+  struct Entry {
+    grace::v1::AssessRequest request;
+    grace::v1::AssessResponse response;
+    AssessItem item;
+    bool assessed = false;
+  };
+
+  static constexpr int kGroupsInFlight = 2;
+
+  // Entries stay in entries_ (so their pointers stay valid) until written.
+  void StartGroup(std::vector<Entry*> group);
+  void OnAssessed(const std::vector<Entry*>& group);
+  Entry* NextWriteLocked();
+  bool ShouldFinishLocked();
+  grpc::Status FinalStatus() const;
+  void Unref();
+
+  Assessor* assessor_;
+  grpc::CallbackServerContext* context_;
+  std::mutex mu_;
+  std::unique_ptr<Entry> reading_;
+  std::map<uint64_t, std::unique_ptr<Entry>> entries_;  // by sequence number
+  uint64_t next_seq_ = 0;
+  uint64_t next_write_ = 0;
+  int in_flight_ = 0;
+  bool paused_ = false;
+  std::vector<Entry*> waiting_;  // read, not yet sent to the backends
+  int groups_in_flight_ = 0;
+  bool reads_done_ = false;
+  bool writing_ = false;
+  bool broken_ = false;
+  bool finished_ = false;
+  // One for gRPC (released in OnDone), one per group in flight.
+  std::atomic<int> refs_{1};
+};
+
+}  // namespace grace::services::orchestrator
