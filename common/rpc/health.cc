@@ -69,9 +69,8 @@ StatusOr<HealthState> CheckHealth(const std::shared_ptr<grpc::Channel>& channel,
 }
 
 Status WaitUntilServing(const std::string& target, std::chrono::milliseconds timeout) {
-  auto resolved = ResolveTarget(target);
-  if (!resolved.ok()) return resolved.status();
-  auto channel = grpc::CreateChannel(*resolved, grpc::InsecureChannelCredentials());
+  GRACE_ASSIGN_OR_RETURN(const std::string resolved, ResolveTarget(target));
+  auto channel = grpc::CreateChannel(resolved, grpc::InsecureChannelCredentials());
   const auto end = std::chrono::steady_clock::now() + timeout;
   Status last = Unavailable(target + " did not answer");
   while (std::chrono::steady_clock::now() < end) {

@@ -141,8 +141,8 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
     for (auto& [text, group] : texts) {
       auto call = std::make_shared<BackendCall<LlmLabelExplanation>>();
       call->request.set_text(text);
-      Invoke(backends_, deadline_, call, [self, group = std::move(group)](auto& done) {
-        self->ApplyLabels(done, group);
+      Invoke(backends_, deadline_, call, [self, group = std::move(group)](auto& answered) {
+        self->ApplyLabels(answered, group);
         self->JoinSecondStage();
       });
     }
@@ -150,8 +150,8 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
       auto call = std::make_shared<BackendCall<LlmScore>>();
       for (AssessItem* item : need_scores) api::SceneToProto(item->scene, call->request.add_scenes());
       call->request.set_omit_top_k(true);
-      Invoke(backends_, deadline_, call, [self, need_scores](auto& done) {
-        self->ApplyFullScores(done, need_scores);
+      Invoke(backends_, deadline_, call, [self, need_scores](auto& answered) {
+        self->ApplyFullScores(answered, need_scores);
         self->JoinSecondStage();
       });
     }
@@ -220,8 +220,8 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
       api::SlotScoresToProto(item->llm_scores, input->mutable_llm_scores());
       *input->mutable_explanation()->mutable_labels() = item->explanation;
     }
-    Invoke(backends_, deadline_, call, [self, group = std::move(group), may_split](auto& done) {
-      self->ApplyCorrection(done, group, may_split);
+    Invoke(backends_, deadline_, call, [self, group = std::move(group), may_split](auto& answered) {
+      self->ApplyCorrection(answered, group, may_split);
     });
   }
 

@@ -61,12 +61,11 @@ Status TrainReal(const RealFixture& r) {
   fs::create_directories(r.dir + "/twin", ec);
   fs::copy_file(r.twin.data, r.dir + "/twin/annotations.csv", fs::copy_options::overwrite_existing, ec);
   if (ec) return Internal("copying " + r.twin.data + ": " + ec.message());
-  auto data = client::ChooseData(RealDir(), r.dir, GraceBinary());
-  if (!data.ok()) return data.status();
+  GRACE_ASSIGN_OR_RETURN(auto data, client::ChooseData(RealDir(), r.dir, GraceBinary()));
   client::TrainPlan plan;
   plan.grace_binary = GraceBinary();
   plan.work_dir = r.dir;
-  plan.data = *data;
+  plan.data = data;
   plan.gate_extra = {"--no-cv", "--candidates", "2"};
   plan.ae_extra = {"--max-epochs", "5"};
   GRACE_RETURN_IF_ERROR(client::EnsureGateArtifact(plan, r.gate_model));

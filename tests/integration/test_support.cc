@@ -51,9 +51,8 @@ std::string BuildStamp() {
 }
 
 Status Train(const std::vector<std::string>& argv, const std::string& log) {
-  auto rc = client::RunCommand(argv, log);
-  if (!rc.ok()) return rc.status();
-  if (*rc != 0) return Internal(argv[1] + " " + argv[2] + " failed (exit " + std::to_string(*rc) + "):\n" + client::TailOfFile(log));
+  GRACE_ASSIGN_OR_RETURN(const int rc, client::RunCommand(argv, log));
+  if (rc != 0) return Internal(argv[1] + " " + argv[2] + " failed (exit " + std::to_string(rc) + "):\n" + client::TailOfFile(log));
   return Status::Ok();
 }
 
@@ -182,9 +181,7 @@ grpc::Status FakeLlm::Score(grpc::ServerContext* ctx, const grace::v1::ScoreRequ
     for (int a : req->actions()) actions.push_back(static_cast<core::Action>(a));
     if (actions.empty()) {
       auto s = api::SceneFromProtoUnvalidated(scene, "scene");
-      const bool circle = s.ok() && s->using_circle();
-      const auto kind = scene.robot() == 0 ? core::DatasetKind::kMannersDb : core::DatasetKind::kMannersDbPlus;
-      actions = core::SceneActions(kind, circle);
+      if (s.ok()) actions = core::SceneActions(core::KindOf(*s), s->using_circle());
     }
     for (auto a : actions) {
       auto* s = r->add_scores();

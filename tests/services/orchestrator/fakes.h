@@ -13,6 +13,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "common/api/convert.h"
 #include "common/core/schema.h"
 #include "grace/v1/gate.grpc.pb.h"
 #include "grace/v1/llm.grpc.pb.h"
@@ -82,8 +83,12 @@ class FakeLlm final : public grace::v1::LlmService::Service {
       out->set_scene_id(scene.scene_id());
       std::vector<int> actions(req->actions().begin(), req->actions().end());
       if (actions.empty()) {
-        const auto kind = scene.robot() == 0 ? core::DatasetKind::kMannersDb : core::DatasetKind::kMannersDbPlus;
-        for (auto a : core::SceneActions(kind, scene.features(0) >= 0.5)) actions.push_back(static_cast<int>(a));
+        auto parsed = api::SceneFromProtoUnvalidated(scene, "scene");
+        if (parsed.ok()) {
+          for (auto a : core::SceneActions(core::KindOf(*parsed), parsed->using_circle())) {
+            actions.push_back(static_cast<int>(a));
+          }
+        }
       }
       for (int a : actions) {
         auto* s = out->add_scores();
