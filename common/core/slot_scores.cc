@@ -3,7 +3,13 @@
 namespace grace::core {
 
 SlotScores::SlotScores(DatasetKind kind, bool using_circle)
-    : kind_(kind), using_circle_(using_circle), size_(ActionSlotCount(kind)) {}
+    : kind_(kind), using_circle_(using_circle), size_(ActionSlotCount(kind)) {
+  action_slot_.fill(-1);
+  for (int s = 0; s < size_; ++s) {
+    slot_action_[s] = SlotAction(kind, s, using_circle);
+    action_slot_[static_cast<int>(slot_action_[s])] = s;
+  }
+}
 
 bool SlotScores::Set(Action action, double value) {
   const std::optional<int> s = slot(action);

@@ -28,10 +28,15 @@ class SlotScores {
   // ActionSlotCount(kind()).
   int size() const { return size_; }
 
-  // The action slot s stands for, and the other way round (nullopt: the
-  // scene has no such action).
-  Action action(int slot) const { return SlotAction(kind_, slot, using_circle_); }
-  std::optional<int> slot(Action action) const { return ActionSlot(kind_, action, using_circle_); }
+  // The action slot s stands for (slot in [0, size()), as for has, [] and
+  // Set below), and the other way round (nullopt: the scene has no such
+  // action).
+  Action action(int slot) const { return slot_action_[slot]; }
+  std::optional<int> slot(Action action) const {
+    const int a = static_cast<int>(action);
+    if (a < 0 || a > kActionCount || action_slot_[a] < 0) return std::nullopt;
+    return action_slot_[a];
+  }
   // Every action of the scene, slot order.
   std::vector<Action> actions() const { return SceneActions(kind_, using_circle_); }
 
@@ -58,6 +63,10 @@ class SlotScores {
   DatasetKind kind_;
   bool using_circle_;
   int size_;
+  // core::SlotAction of this kind and scene type, read once (a scene's
+  // scores are looked up by action several times on every hop).
+  std::array<Action, kActionCount> slot_action_{};
+  std::array<int, kActionCount + 1> action_slot_{};  // by action number; -1: not in the scene
   std::array<double, kActionCount> values_{};
   std::array<bool, kActionCount> given_{};
 };
