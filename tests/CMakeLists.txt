@@ -14,13 +14,14 @@ function(grace_add_test name)
 endfunction()
 
 grace_add_test(core_test SOURCES common/core/schema_test.cc common/core/explanation_test.cc
-               LIBS grace_core)
+               common/core/slot_scores_test.cc LIBS grace_core)
 
 add_subdirectory(common/security)
 add_subdirectory(common/data)
 add_subdirectory(common/ml)
 add_subdirectory(common/eval)
 add_subdirectory(common/llm)
+add_subdirectory(common/api)
 add_subdirectory(common/rpc)
 add_subdirectory(services/gate)
 add_subdirectory(services/llm)
