@@ -176,4 +176,10 @@ void StatusToProto(const Status& status, grace::v1::ItemError* error) {
   error->set_message(status.message());
 }
 
+Status StatusFromProto(const grace::v1::ItemError& error) {
+  if (error.code() == 0) return Status::Ok();
+  const bool known = error.code() > 0 && error.code() <= static_cast<int>(StatusCode::kDataLoss);
+  return Status(known ? static_cast<StatusCode>(error.code()) : StatusCode::kUnknown, error.message());
+}
+
 }  // namespace grace::api

@@ -67,5 +67,7 @@ Status CanonicalLabels(const google::protobuf::RepeatedPtrField<grace::v1::Expla
 
 // A failed item of a batch or stream answer: the Status's code and message.
 void StatusToProto(const Status& status, grace::v1::ItemError* error);
+// The item's status: OK when no error is set; an unknown code is UNKNOWN.
+Status StatusFromProto(const grace::v1::ItemError& error);
 
 }  // namespace grace::api

@@ -1,4 +1,4 @@
-// The seven explanation categories (DESIGN.md 1.6) and how their labels are
+// The seven explanation categories (docs/METHOD.md 1.6) and how their labels are
 // encoded and read back.
 #pragma once
 

@@ -1,4 +1,4 @@
-// How close the MANNERS-DB+ twin is to real MANNERS-DB (DESIGN.md section 2
+// How close the MANNERS-DB+ twin is to real MANNERS-DB (docs/METHOD.md section 2
 // bounds), computed from the datasets themselves.
 #pragma once
 
@@ -49,14 +49,14 @@ struct TwinCalibration {
   std::vector<double> real_mean, real_std;
   double twin_mean_variance = 0, real_mean_variance = 0;
   double twin_uncertain_share = 0, real_uncertain_share = 0;
-  // Informational (no DESIGN.md bound): WeakLabelDisagreementCorrelation.
+  // Informational (no bound in docs/METHOD.md): WeakLabelDisagreementCorrelation.
   double twin_label_disagreement_correlation = 0, real_label_disagreement_correlation = 0;
   std::vector<LlmFit> llm;
 };
 
 // `twin` is a MANNERS-DB+ twin, `real` raw MANNERS-DB.
 TwinCalibration CalibrateTwin(const Dataset& twin, const Dataset& real);
-// Human-readable violations of the DESIGN.md bounds; empty when calibrated.
+// Human-readable violations of the calibration bounds of docs/METHOD.md section 2; empty when calibrated.
 std::vector<std::string> CalibrationViolations(const TwinCalibration& c);
 std::string FormatCalibration(const TwinCalibration& c);
 

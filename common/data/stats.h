@@ -1,5 +1,5 @@
 // Descriptive statistics of a dataset: per-scene score means and variances
-// (the weak-label input V_x of DESIGN.md 1.1) and a summary for
+// (the weak-label input V_x of docs/METHOD.md 1.1) and a summary for
 // `grace data inspect` and the twin's calibration.
 #pragma once
 

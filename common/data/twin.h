@@ -1,4 +1,4 @@
-// The MANNERS-DB+ twin (DESIGN.md section 2): a synthetic stand-in for the
+// The MANNERS-DB+ twin (docs/METHOD.md section 2): a synthetic stand-in for the
 // non-public MANNERS-DB+, generated deterministically from a seed.
 //
 // SYNTHETIC: nothing here was collected from people. Every file the twin

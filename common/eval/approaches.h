@@ -1,4 +1,4 @@
-// The score models of Table III (DESIGN.md 1.4-1.5) -- from scene features
+// The score models of Table III (docs/METHOD.md 1.4-1.5) -- from scene features
 // (the MLP of Tjomsland et al., a training-mean reference) and correcting
 // LLM scores (raw LLM, AE, VAE, DAE, GRACE, GRACE+N) -- and the options of
 // their nested, scene-grouped cross-validation (score_cv.h).

@@ -1,6 +1,6 @@
 // K-means with k-means++ seeding (Arthur & Vassilvitskii 2007), several
 // seeded restarts, the run with the lowest inertia wins. Used for the weak
-// certainty labels (DESIGN.md 1.1).
+// certainty labels (docs/METHOD.md 1.1).
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// Table II (DESIGN.md 1.3): LLM scores against human scores, on the whole
+// Table II (docs/METHOD.md 1.3): LLM scores against human scores, on the whole
 // data and per weak-label cluster, plus Zhang et al.'s scene-mean RMSE.
 #pragma once
 

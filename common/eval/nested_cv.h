@@ -1,4 +1,4 @@
-// Nested cross-validation of a gate spec (DESIGN.md 1.2): outer stratified
+// Nested cross-validation of a gate spec (docs/METHOD.md 1.2): outer stratified
 // folds estimate performance; in each outer training set a randomized search
 // over inner stratified folds picks the hyper-parameters (mean inner
 // balanced accuracy, first best on ties as scikit-learn), the winner is

@@ -1,4 +1,4 @@
-// Weak certainty labels (DESIGN.md 1.1): per-scene sample variances of the
+// Weak certainty labels (docs/METHOD.md 1.1): per-scene sample variances of the
 // human scores per action, k-means++ with k = 2, the centroid with the lower
 // mean variance is "certain" (0), the other "uncertain" (1).
 #pragma once

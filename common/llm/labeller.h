@@ -1,4 +1,4 @@
-// Explanation labelling: free text -> the seven categories (DESIGN.md 1.6).
+// Explanation labelling: free text -> the seven categories (docs/METHOD.md 1.6).
 // With a language model: one two-shot query per category (one example of
 // each pole), answers A = the +1 pole, B = the -1 pole, C = not mentioned.
 // Offline (sim backend): a deterministic keyword labeller, SIMULATED.

@@ -1,4 +1,4 @@
-// The llm service's own Prometheus series (DESIGN.md section 3):
+// The llm service's own Prometheus series (README, Metrics):
 //   grace_llm_cache_lookups_total{tier,result}
 //   grace_llm_backend_requests_total{backend,code}
 //   grace_llm_backend_duration_seconds{backend} (histogram)

@@ -1,5 +1,5 @@
 // Prompt templates: how a scene and an action become the text an LLM is
-// asked (DESIGN.md section 4). Each template has an id and a version, both
+// asked (docs/METHOD.md section 4). Each template has an id and a version, both
 // part of the cache key: changing a template's text must bump its version.
 #pragma once
 

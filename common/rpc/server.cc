@@ -138,12 +138,6 @@ Status Server::Start() {
   // would then share traffic silently instead of failing to start.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.SetMaxReceiveMessageSize(64 * 1024 * 1024);
-  // Sync services only (grace-llm, whose handlers may block on HTTP): gRPC's
-  // default keeps at most 2 idle polling threads and ends the rest, so under
-  // steady load it starts and ends a thread for nearly every call (measured:
-  // 234 threads in 8 s of AssessBatch, with their malloc arenas). Idle
-  // threads cost only their stacks, so keep up to 32.
-  builder.SetSyncServerOption(grpc::ServerBuilder::SyncServerOption::MAX_POLLERS, 32);
   for (grpc::Service* s : services_) builder.RegisterService(s);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
   interceptors.push_back(std::make_unique<RpcMetricsFactory>(metrics_.get()));

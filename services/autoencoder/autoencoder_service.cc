@@ -7,52 +7,12 @@
 
 #include "common/api/convert.h"
 #include "common/api/model_info.h"
+#include "common/api/scores.h"
 #include "common/core/explanation.h"
-#include "common/rpc/channel.h"
 #include "common/rpc/grpc_status.h"
 
 namespace grace::services::autoencoder {
 namespace {
-
-std::string ActionName(core::Action a) { return grace::v1::Action_Name(api::ActionToProto(a)); }
-
-std::string SlotDescription(core::DatasetKind kind, int slot) {
-  const core::Action circle = core::SlotAction(kind, slot, true);
-  const core::Action arrow = core::SlotAction(kind, slot, false);
-  if (circle == arrow) return ActionName(circle);
-  return ActionName(circle) + " (circle scenes) or " + ActionName(arrow) + " (arrow scenes)";
-}
-
-// The slot an action fills in this kind's score vector, whichever scene
-// type it belongs to.
-std::optional<int> AnySlot(core::DatasetKind kind, core::Action action) {
-  if (auto s = core::ActionSlot(kind, action, true)) return s;
-  return core::ActionSlot(kind, action, false);
-}
-
-std::string KindName(core::DatasetKind kind) { return std::string(core::DatasetKindName(kind)); }
-
-// When the scores are exactly the actions of a whole scene of the other
-// dataset kind (8 MANNERS-DB actions sent to a MANNERS-DB+ model, or 9 to a
-// MANNERS-DB one), the request is fine and the deployment is not: the stack
-// serves scenes its autoencoder was not trained for. Returns that kind.
-std::optional<core::DatasetKind> OtherKindScene(const google::protobuf::RepeatedPtrField<grace::v1::ActionScore>& scores,
-                                                core::DatasetKind kind) {
-  const core::DatasetKind other = core::OtherKind(kind);
-  if (scores.size() != core::ActionSlotCount(other)) return std::nullopt;
-  std::array<bool, core::kActionCount + 1> given{};
-  for (const auto& s : scores) {
-    const int a = static_cast<int>(s.action());
-    if (a <= 0 || a > core::kActionCount || given[a]) return std::nullopt;
-    given[a] = true;
-  }
-  for (bool circle : {true, false}) {
-    bool all = true;
-    for (core::Action a : core::SceneActions(other, circle)) all = all && given[static_cast<int>(a)];
-    if (all) return other;
-  }
-  return std::nullopt;
-}
 
 void AddScores(const Eigen::MatrixXf& scores, int row, const std::vector<core::Action>& actions,
                google::protobuf::RepeatedPtrField<grace::v1::ActionScore>* out) {
@@ -66,7 +26,7 @@ void AddScores(const Eigen::MatrixXf& scores, int row, const std::vector<core::A
 
 void FillModelInfo(const rpc::Reloadable<ml::GraceModel>::Loaded& loaded, grace::v1::ModelInfo* info) {
   api::ModelDetails details = api::MetadataDetails(loaded.model->metadata());
-  details["dataset_kind"] = KindName(loaded.model->kind());
+  details["dataset_kind"] = std::string(core::DatasetKindName(loaded.model->kind()));
   details["slots"] = std::to_string(loaded.model->slot_count());
   details["has_explanations"] = loaded.model->has_explanations() ? "true" : "false";
   api::FillModelInfo("autoencoder", loaded.model->model_id(), loaded.loaded_at_unix_ms, details, info);
@@ -78,56 +38,26 @@ Status NameModelOnMismatch(const ml::GraceModel& model, Status status) {
   return status.WithContext("autoencoder model " + model.model_id());
 }
 
+// One score vector of a request into row `row` of *out, in the model's slot
+// order (api::SlotScoresFromProto checks it against the model's kind), and
+// the action given for each slot.
+Status ReadModelScores(const api::ActionScores& scores, const ml::GraceModel& model, const std::string& field,
+                       Eigen::MatrixXf* out, int row, std::vector<core::Action>* actions) {
+  auto parsed = api::SlotScoresFromProto(scores, model.kind(), field);
+  if (!parsed.ok()) return NameModelOnMismatch(model, parsed.status());
+  actions->resize(static_cast<size_t>(parsed->size()));
+  for (int s = 0; s < parsed->size(); ++s) {
+    (*out)(row, s) = static_cast<float>((*parsed)[s]);
+    (*actions)[static_cast<size_t>(s)] = parsed->action(s);
+  }
+  return Status::Ok();
+}
+
 grpc::Status NotLoaded() {
   return grpc::Status(grpc::StatusCode::UNAVAILABLE, "autoencoder model is not loaded yet (see --model)");
 }
 
 }  // namespace
-
-Status ReadSlotScores(const google::protobuf::RepeatedPtrField<grace::v1::ActionScore>& scores,
-                      core::DatasetKind kind, const std::string& field, Eigen::MatrixXf* out, int row,
-                      std::vector<core::Action>* actions) {
-  const int slots = core::ActionSlotCount(kind);
-  if (const auto other = OtherKindScene(scores, kind)) {
-    return FailedPrecondition(field + " has the " + std::to_string(scores.size()) + " actions of a " +
-                              KindName(*other) + " scene, but the loaded autoencoder serves " + KindName(kind) +
-                              " scenes (" + std::to_string(slots) + " actions); serve an autoencoder trained for " +
-                              KindName(*other) + " scenes (grace up --data real trains one for manners-db, "
-                              "--data twin for manners-db-plus)");
-  }
-  std::array<int, core::kActionCount> given_at;
-  given_at.fill(-1);
-  actions->assign(slots, core::Action::kUnspecified);
-  for (int j = 0; j < scores.size(); ++j) {
-    const std::string where = field + "[" + std::to_string(j) + "]";
-    GRACE_ASSIGN_OR_RETURN(const core::Action action, api::ActionFromProto(scores[j].action(), where + ".action"));
-    const auto slot = AnySlot(kind, action);
-    if (!slot) {
-      return InvalidArgument(where + ".action is " + ActionName(action) + ", not an action of this " +
-                             KindName(kind) + " model");
-    }
-    if (given_at[*slot] >= 0) {
-      const std::string first = field + "[" + std::to_string(given_at[*slot]) + "]";
-      if ((*actions)[*slot] == action) {
-        return InvalidArgument(where + ".action " + ActionName(action) + " is given twice (also at " + first + ")");
-      }
-      return InvalidArgument(where + ".action " + ActionName(action) + " and " + first + ".action " +
-                             ActionName((*actions)[*slot]) + " fill the same " + KindName(kind) +
-                             " slot; give the one the scene has");
-    }
-    GRACE_RETURN_IF_ERROR(core::ValidateScore(scores[j].score(), where + ".score"));
-    given_at[*slot] = j;
-    (*actions)[*slot] = action;
-    (*out)(row, *slot) = static_cast<float>(scores[j].score());
-  }
-  for (int s = 0; s < slots; ++s) {
-    if (given_at[s] < 0) {
-      return InvalidArgument(field + " is missing " + SlotDescription(kind, s) + "; this " + KindName(kind) +
-                             " model needs one score for each of its " + std::to_string(slots) + " actions");
-    }
-  }
-  return Status::Ok();
-}
 
 Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest& request,
                     grace::v1::CorrectResponse* response) {
@@ -139,8 +69,7 @@ Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest
   for (int i = 0; i < n; ++i) {
     const auto& item = request.items(i);
     const std::string where = "items[" + std::to_string(i) + "]";
-    GRACE_RETURN_IF_ERROR(NameModelOnMismatch(
-        model, ReadSlotScores(item.llm_scores(), model.kind(), where + ".llm_scores", &scores, i, &actions[i])));
+    GRACE_RETURN_IF_ERROR(ReadModelScores(item.llm_scores(), model, where + ".llm_scores", &scores, i, &actions[i]));
     const auto& explanation = item.explanation();
     if (explanation.labels_size() == 0 && !explanation.text().empty()) {
       return InvalidArgument(where +
@@ -179,9 +108,8 @@ Status ExplainBatch(const ml::GraceModel& model, const grace::v1::ExplainRequest
   Eigen::MatrixXf scores(n, model.slot_count());
   std::vector<std::vector<core::Action>> actions(n);
   for (int i = 0; i < n; ++i) {
-    GRACE_RETURN_IF_ERROR(NameModelOnMismatch(
-        model, ReadSlotScores(request.items(i).human_scores(), model.kind(),
-                              "items[" + std::to_string(i) + "].human_scores", &scores, i, &actions[i])));
+    GRACE_RETURN_IF_ERROR(ReadModelScores(request.items(i).human_scores(), model,
+                                          "items[" + std::to_string(i) + "].human_scores", &scores, i, &actions[i]));
   }
   response->set_model_id(model.model_id());
   if (n == 0) return Status::Ok();

@@ -20,18 +20,6 @@
 
 namespace grace::services::autoencoder {
 
-// Reads one score vector in the model's slot order into row `row` of `out`.
-// Every slot needs exactly one score; in MANNERS-DB the 8th slot takes
-// ACTION_CLEANING (circle scenes) or ACTION_STARTING_CONVERSATION (arrow
-// scenes). actions (slot order) receives the action given for each slot.
-// Errors are INVALID_ARGUMENT naming field[j] ("items[2].llm_scores[4].score"),
-// except the full action set of the other dataset kind's scenes (8 actions
-// for a MANNERS-DB+ model, 9 for a MANNERS-DB one): FAILED_PRECONDITION, as
-// the stack then serves scenes its autoencoder was not trained for.
-Status ReadSlotScores(const google::protobuf::RepeatedPtrField<grace::v1::ActionScore>& scores,
-                      core::DatasetKind kind, const std::string& field, Eigen::MatrixXf* out, int row,
-                      std::vector<core::Action>* actions);
-
 // The domain work of one call, without gRPC (validation of every item first,
 // then one batched forward pass).
 Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest& request,

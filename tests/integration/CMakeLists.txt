@@ -30,11 +30,7 @@ add_custom_command(
 add_custom_target(grace_python_protos ALL DEPENDS ${py_files})
 add_dependencies(integration_routes_test grace_python_protos)
 
-# The tests start these; build them with the tests when they exist.
-foreach(t grace grace-gate grace-autoencoder grace-llm grace-orchestrator)
-  if(TARGET ${t})
-    add_dependencies(integration_routes_test ${t})
-    add_dependencies(integration_resilience_test ${t})
-    add_dependencies(integration_mannersdb_routes_test ${t})
-  endif()
+# The tests start these processes: build them with the tests.
+foreach(t integration_routes_test integration_resilience_test integration_mannersdb_routes_test)
+  add_dependencies(${t} grace grace-gate grace-autoencoder grace-llm grace-orchestrator)
 endforeach()

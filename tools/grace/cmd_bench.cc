@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "common/api/convert.h"
 #include "common/rpc/channel.h"
 #include "common/rpc/grpc_status.h"
 #include "grace/v1/orchestrator.grpc.pb.h"
@@ -81,10 +82,7 @@ Status WarmCache(const std::string& target, const std::vector<grace::v1::AssessR
     const grpc::Status st = stub->AssessBatch(&ctx, req, &resp);
     if (!st.ok()) return rpc::FromGrpc(st, "warming the cache");
     for (const auto& r : resp.responses()) {
-      if (r.has_error() && r.error().code() != 0) {
-        return Status(static_cast<StatusCode>(r.error().code()),
-                      "warming the cache: scene " + r.scene_id() + ": " + r.error().message());
-      }
+      GRACE_RETURN_IF_ERROR(api::StatusFromProto(r.error()).WithContext("warming the cache: scene " + r.scene_id()));
     }
   }
   return Status::Ok();

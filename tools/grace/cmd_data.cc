@@ -324,7 +324,7 @@ void Register(CLI::App& root) {
     auto o = std::make_shared<SynthOptions>();
     auto json = std::make_shared<bool>(false);
     CLI::App* c = data->add_subcommand(
-        "calibrate", "Generate the twin in memory and compare it with real MANNERS-DB against the DESIGN.md bounds "
+        "calibrate", "Generate the twin in memory and compare it with real MANNERS-DB against the calibration bounds (docs/METHOD.md section 2) "
                      "(exit 1 when a bound is missed)");
     c->add_option("--seed", o->seed, "Seed")->default_val(1);
     c->add_option("--scenes-per-robot", o->scenes_per_robot, "Scenes per robot")->default_val(1000);
@@ -377,7 +377,7 @@ void Register(CLI::App& root) {
       } else {
         std::cout << data::FormatCalibration(cal);
         for (const auto& v : violations) std::cout << "OUT OF BOUNDS: " << v << "\n";
-        if (violations.empty()) std::cout << "all DESIGN.md calibration bounds met\n";
+        if (violations.empty()) std::cout << "all calibration bounds met (docs/METHOD.md section 2)\n";
       }
       ExitCode() = violations.empty() ? 0 : 1;
     });

@@ -30,7 +30,7 @@ struct LlmResultRow {
 // file, line and column.
 StatusOr<std::vector<LlmResultRow>> ReadLlmResultsCsv(const std::string& path);
 
-// Expected score sum_j j * p_j with p normalised to sum 1 (DESIGN.md 1.3).
+// Expected score sum_j j * p_j with p normalised to sum 1 (docs/METHOD.md 1.3).
 double ExpectedScore(const std::array<double, 5>& probs);
 
 }  // namespace grace::data

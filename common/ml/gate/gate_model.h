@@ -1,5 +1,5 @@
 // The uncertainty gate's classifier families behind one interface
-// (DESIGN.md 1.2): fit, predict label / probability, save, load.
+// (docs/METHOD.md 1.2): fit, predict label / probability, save, load.
 //
 // A GateModel = feature standardiser (fitted on the training rows only) +
 // optional minority oversampling at fit time + one Classifier. Labels are

@@ -1,4 +1,4 @@
-// The GRACE conditional autoencoder (DESIGN.md 1.4) and the no-explanation
+// The GRACE conditional autoencoder (docs/METHOD.md 1.4) and the no-explanation
 // score correctors of Table III (AE, VAE, DAE), one class with a config.
 //
 //   GRACE:  h_s = relu(W_s S + b)            (branch_width)

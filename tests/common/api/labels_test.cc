@@ -1,4 +1,4 @@
-// CanonicalLabels and StatusToProto (common/api/convert.h); the other
+// CanonicalLabels, StatusToProto and StatusFromProto (common/api/convert.h); the other
 // conversions of convert.h are tested in tests/common/llm/convert_test.cc.
 #include <gtest/gtest.h>
 
@@ -60,6 +60,12 @@ TEST(StatusToProto, KeepsCodeAndMessage) {
   StatusToProto(FailedPrecondition("autoencoder model m: wrong kind"), &error);
   EXPECT_EQ(error.code(), 9);
   EXPECT_EQ(error.message(), "autoencoder model m: wrong kind");
+  const Status back = StatusFromProto(error);
+  EXPECT_EQ(back.code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(back.message(), "autoencoder model m: wrong kind");
+  EXPECT_TRUE(StatusFromProto(grace::v1::ItemError()).ok());
+  error.set_code(99);
+  EXPECT_EQ(StatusFromProto(error).code(), StatusCode::kUnknown);
 }
 
 }  // namespace

@@ -87,7 +87,7 @@ TEST(SlotScoresFromProtoForScene, MessagesNameTheField) {
   EXPECT_EQ(read.status().message(), "human_scores[2].action is ACTION_UNSPECIFIED, expected an action");
 }
 
-// The autoencoder's rules (services/autoencoder ReadSlotScores), message for
+// The autoencoder's rules (formerly the autoencoder service's own reader), message for
 // message.
 TEST(SlotScoresFromProtoForModel, ReadsEitherSceneTypeAndSaysWhichItWas) {
   const auto arrow = core::SceneActions(core::DatasetKind::kMannersDb, false);

@@ -1,5 +1,5 @@
 // Calibration of the default-size MANNERS-DB+ twin against real MANNERS-DB
-// (DESIGN.md section 2 bounds). SYNTHETIC data vs real data.
+// (docs/METHOD.md section 2 bounds). SYNTHETIC data vs real data.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""PyTorch reference of the GRACE autoencoder (DESIGN.md 1.4), for parity with
+"""PyTorch reference of the GRACE autoencoder (docs/METHOD.md 1.4), for parity with
 the C++ implementation in common/ml/nn.
 
 Same spec, same folds, independent code and random numbers:

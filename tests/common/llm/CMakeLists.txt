@@ -1,4 +1,3 @@
-grace_add_test(api_convert_test SOURCES convert_test.cc LIBS grace_api_convert)
 grace_add_test(llm_prompt_test SOURCES prompt_test.cc LIBS grace_llm grace_data)
 grace_add_test(llm_openai_backend_test SOURCES openai_backend_test.cc LIBS grace_llm grace_fake_openai grace_data)
 grace_add_test(llm_cache_test SOURCES cache_test.cc LIBS grace_llm)

@@ -1,5 +1,5 @@
 // Rebuilds every prompt of the two MANNERS-DB result files from
-// not_normallized.csv and compares byte for byte (DESIGN.md section 4).
+// not_normallized.csv and compares byte for byte (docs/METHOD.md section 4).
 #include "common/llm/prompt.h"
 
 #include <filesystem>
