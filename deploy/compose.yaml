@@ -2,7 +2,12 @@
 # cache, Prometheus (alerts.yml loaded) and Grafana with the GRACE dashboard.
 #   grace data synth ... && grace train gate/autoencoder ...   (artifacts into deploy/models/)
 #   docker compose -f deploy/compose.yaml up -d --build
-#   grace batch --orchestrator 127.0.0.1:7100 ...      (robots' API on host port 7100)
+#   grace batch --orchestrator 127.0.0.1:7100 ...      (robots' API on host port 7100, loopback only;
+#                                                       GRACE_BIND=0.0.0.0 publishes it on every interface)
+# Mutual TLS and tokens on every hop: grace certs --out deploy/certs --tokens, then
+#   docker compose -f deploy/compose.yaml -f deploy/compose.tls.yaml up -d --build
+# Only the orchestrator's gRPC port is published; the backends, Redis and the
+# metrics ports are reachable inside the compose network only.
 # Scale a stateless service: docker compose -f deploy/compose.yaml up -d --scale llm=3
 # (the orchestrator resolves dns:///llm:7102 to every replica, round_robin).
 name: grace
@@ -26,6 +31,10 @@ services:
       dockerfile: docker/gate.Dockerfile
     image: grace-gate:${GRACE_IMAGE_TAG:-0.1.0}
     environment:
+      # The binaries bind to loopback by default; a container must listen on
+      # its network interface to be reached by the orchestrator and Prometheus.
+      GRACE_LISTEN: 0.0.0.0:7101
+      GRACE_METRICS_LISTEN: 0.0.0.0:9101
       GRACE_MODEL: /models/gate.model
       GRACE_LOG_LEVEL: info
     volumes:
@@ -41,6 +50,8 @@ services:
       dockerfile: docker/autoencoder.Dockerfile
     image: grace-autoencoder:${GRACE_IMAGE_TAG:-0.1.0}
     environment:
+      GRACE_LISTEN: 0.0.0.0:7103
+      GRACE_METRICS_LISTEN: 0.0.0.0:9103
       GRACE_MODEL: /models/autoencoder.model
       GRACE_LOG_LEVEL: info
     volumes:
@@ -59,6 +70,8 @@ services:
     # GRACE_LLM_BASE_URL (vLLM, llama.cpp server, Ollama, OpenAI) and
     # GRACE_LLM_MODEL_ID in deploy/.env, and GRACE_LLM_API_KEY_FILE to a file with the key.
     environment:
+      GRACE_LISTEN: 0.0.0.0:7102
+      GRACE_METRICS_LISTEN: 0.0.0.0:9102
       GRACE_BACKEND: ${GRACE_LLM_BACKEND:-sim}
       GRACE_BASE_URL: ${GRACE_LLM_BASE_URL:-}
       GRACE_MODEL_ID: ${GRACE_LLM_MODEL_ID:-}
@@ -81,6 +94,8 @@ services:
       dockerfile: docker/orchestrator.Dockerfile
     image: grace-orchestrator:${GRACE_IMAGE_TAG:-0.1.0}
     environment:
+      GRACE_LISTEN: 0.0.0.0:7100
+      GRACE_METRICS_LISTEN: 0.0.0.0:9100
       GRACE_GATE: dns:///gate:7101
       GRACE_LLM: dns:///llm:7102
       GRACE_AUTOENCODER: dns:///autoencoder:7103
@@ -92,8 +107,9 @@ services:
         condition: service_healthy
       autoencoder:
         condition: service_healthy
+    # Published on the host's loopback only unless GRACE_BIND says otherwise.
     ports:
-      - "${GRACE_PORT:-7100}:7100"
+      - "${GRACE_BIND:-127.0.0.1}:${GRACE_PORT:-7100}:7100"
     expose:
       - "9100"
 

@@ -18,6 +18,7 @@ resources:
   - llm.yaml
   - autoencoder.yaml
   - orchestrator.yaml
+  - networkpolicy.yaml
 images:
   - name: grace-gate
     newTag: "0.1.0"

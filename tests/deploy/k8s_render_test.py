@@ -32,17 +32,24 @@ WRITES = {"redis": ["/data"]}
 GRACE_WRITES = ["/tmp"]
 
 
-def render():
-    r = subprocess.run([KUBECTL, "kustomize", K8S], capture_output=True, text=True, timeout=120)
+K8S_TLS = K8S.rstrip("/") + "-tls"
+
+
+def render(root=K8S):
+    r = subprocess.run([KUBECTL, "kustomize", root], capture_output=True, text=True, timeout=120)
     return r.returncode, r.stdout, r.stderr
 
 
 class RenderedTest(unittest.TestCase):
+    ROOT = K8S
+    # Secrets the operator (or cert-manager) makes, which the rendering refers to but does not hold.
+    EXTERNAL_SECRETS = set()
+
     @classmethod
     def setUpClass(cls):
-        rc, out, err = render()
+        rc, out, err = render(cls.ROOT)
         if rc != 0:
-            raise AssertionError(f"kubectl kustomize {K8S} failed (exit {rc}): {err}")
+            raise AssertionError(f"kubectl kustomize {cls.ROOT} failed (exit {rc}): {err}")
         cls.objects = [d for d in yaml.safe_load_all(out) if d]
         cls.kustomization = dc.load_yaml_docs(os.path.join(K8S, "kustomization.yaml"))[0]
         cls.namespace = cls.kustomization["namespace"]
@@ -156,7 +163,7 @@ class RenderedTest(unittest.TestCase):
                 if "persistentVolumeClaim" in v:
                     self.assertIsNotNone(self.get("PersistentVolumeClaim", v["persistentVolumeClaim"]["claimName"], ns),
                                          f"{name}: PVC")
-                if "secret" in v:
+                if "secret" in v and v["secret"]["secretName"] not in self.EXTERNAL_SECRETS:
                     self.assertIsNotNone(self.get("Secret", v["secret"]["secretName"], ns), f"{name}: Secret")
                 if "configMap" in v:
                     self.assertIsNotNone(self.get("ConfigMap", v["configMap"]["name"], ns), f"{name}: ConfigMap")
@@ -165,6 +172,21 @@ class RenderedTest(unittest.TestCase):
                     if "configMapRef" in e:
                         self.assertIsNotNone(self.get("ConfigMap", e["configMapRef"]["name"], ns),
                                              f"{name}: envFrom {e['configMapRef']['name']}")
+
+    # Only the orchestrator reaches the backends' gRPC ports, only Prometheus the metrics ports.
+
+    def test_backends_take_grpc_from_the_orchestrator_only(self):
+        policies = {p["metadata"]["name"]: p for p in self.of_kind("NetworkPolicy")}
+        self.assertIn("grace-default-deny", policies)
+        backends = policies["grace-backends"]["spec"]["ingress"]
+        grpc_rules = [r for r in backends if any(p["port"] == "grpc" for p in r["ports"])]
+        self.assertEqual([r["from"] for r in grpc_rules],
+                         [[{"podSelector": {"matchLabels": {"app.kubernetes.io/name": "grace-orchestrator"}}}]])
+        for name in ("grace-backends", "grace-orchestrator"):
+            for r in policies[name]["spec"]["ingress"]:
+                if any(p["port"] == "metrics" for p in r["ports"]):
+                    self.assertEqual(r["from"][0]["podSelector"]["matchLabels"],
+                                     {"app.kubernetes.io/name": "prometheus"}, name)
 
     def test_configmap_keys_are_flags(self):
         built = [s for s in dc.SERVICES if s.built()]
@@ -185,6 +207,29 @@ class RenderedTest(unittest.TestCase):
                         self.assertIn(key, envs, f"ConfigMap {ref}: {key} is no GRACE_* flag of {s.binary}")
                 for e in c.get("env", []):
                     self.assertIn(e["name"], envs, f"{s.k8s_name}: env {e['name']} is no flag of {s.binary}")
+
+
+class TlsRenderedTest(RenderedTest):
+    """deploy/k8s-tls: the same checks, plus mTLS wiring and probes that speak TLS."""
+    ROOT = K8S_TLS
+    EXTERNAL_SECRETS = {f"{s.k8s_name}-tls" for s in dc.SERVICES} | {"grace-auth-tokens", "grace-probe-client-tls"}
+
+    def test_every_service_serves_mtls_with_tokens_and_tls_probes(self):
+        for s in dc.SERVICES:
+            (c,) = self.get("Deployment", s.k8s_name)["spec"]["template"]["spec"]["containers"]
+            env = {e["name"]: e.get("value") for e in c.get("env", [])}
+            with self.subTest(service=s.name):
+                for key in ("GRACE_TLS_CERT", "GRACE_TLS_KEY", "GRACE_TLS_CLIENT_CA", "GRACE_AUTH_TOKENS"):
+                    self.assertIn(key, env)
+                if s.name == "orchestrator":
+                    for key in ("GRACE_TLS_CA", "GRACE_TLS_CLIENT_CERT", "GRACE_TLS_CLIENT_KEY"):
+                        self.assertIn(key, env)
+                for probe in ("startupProbe", "readinessProbe", "livenessProbe"):
+                    self.assertNotIn("grpc", c[probe], f"{probe}: the kubelet's gRPC probe has no TLS")
+                    command = c[probe]["exec"]["command"]
+                    self.assertEqual(command[:2], ["grace", "health"])
+                    self.assertIn("--tls-ca", command)
+                    self.assertIn("--tls-client-cert", command)
 
 
 if __name__ == "__main__":
