@@ -6,7 +6,9 @@
 # scenes through the orchestrator, sends a few uncertain scenes again with an
 # example free-text explanation (route UNCERTAIN_CORRECTED), prints the
 # summary and a few lines of each service's /metrics, and stops the
-# services. Everything it starts is stopped on any exit.
+# services. Everything it starts is stopped on any exit. GRACE_TLS=1 runs the
+# same over mutual TLS on every hop, clients authenticating with a token
+# (grace up --tls; the credentials are listed in the work dir's stack.json).
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${GRACE_BUILD_DIR:-$repo/build}
@@ -58,15 +60,23 @@ else
   real=0
 fi
 
-say "train (missing artifacts only) and start the four services"
-"$grace" up --detach --dir "$work" --data "$data" "${llm[@]}"
+tls=()
+client=()
+if [ "${GRACE_TLS:-0}" = 1 ]; then
+  tls=(--tls)
+  # CA, client certificate and token for every client call below.
+  client=(--stack "$work/stack.json")
+fi
+
+say "train (missing artifacts only) and start the four services$([ ${#tls[@]} -gt 0 ] && echo ' (mutual TLS, tokens)')"
+"$grace" up --detach --dir "$work" --data "$data" "${llm[@]}" "${tls[@]}"
 
 orchestrator=127.0.0.1:$(sed -E 's/.*"grpc":([0-9]+).*/\1/' "$work/orchestrator.port.json")
 
 say "score a batch through the orchestrator ($orchestrator)"
 rm -f "$work/assessments.jsonl"
 "$grace" batch --in "$scenes" "${select[@]}" --out "$work/assessments.jsonl" \
-  --orchestrator "$orchestrator" --concurrency 4 --batch-size 25 --summary-json "$work/summary.json"
+  --orchestrator "$orchestrator" "${client[@]}" --concurrency 4 --batch-size 25 --summary-json "$work/summary.json"
 
 say "first records ($work/assessments.jsonl)"
 head -n 2 "$work/assessments.jsonl" | cut -c1-400
@@ -101,7 +111,7 @@ else
   for i in "${!uncertain[@]}"; do
     echo
     echo "example explanation (supplied by the demo): \"${examples[$i]}\""
-    "$grace" assess --orchestrator "$orchestrator" --from "$scenes" --scene-id "${uncertain[$i]}" \
+    "$grace" assess --orchestrator "$orchestrator" "${client[@]}" --from "$scenes" --scene-id "${uncertain[$i]}" \
       --explanation-text "${examples[$i]}"
   done
 fi

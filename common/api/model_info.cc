@@ -1,5 +1,7 @@
 #include "common/api/model_info.h"
 
+#include "common/security/redaction.h"
+
 namespace grace::api {
 
 ModelDetails MetadataDetails(const nlohmann::json& metadata) {
@@ -19,7 +21,11 @@ void FillModelInfo(std::string_view service, std::string_view model_id, int64_t 
   info->set_loaded_at_unix_ms(loaded_at_unix_ms);
   auto& out = *info->mutable_details();
   out.clear();
-  for (const auto& [key, value] : details) out[key] = value;
+  // Every service's details pass here: URL credentials, query strings and
+  // host paths never leave the process.
+  ModelDetails redacted = details;
+  security::RedactDetails(redacted);
+  for (const auto& [key, value] : redacted) out[key] = value;
 }
 
 }  // namespace grace::api

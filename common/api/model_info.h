@@ -21,7 +21,8 @@ ModelDetails MetadataDetails(const nlohmann::json& metadata);
 
 // service ("gate", "llm", "autoencoder", "orchestrator"), the served model's
 // id, this build's version (GRACE_VERSION), when the model was loaded, and
-// details (replacing any already in *info).
+// details (replacing any already in *info), redacted with
+// security::RedactDetails (no URL user info, query strings or directories).
 void FillModelInfo(std::string_view service, std::string_view model_id, int64_t loaded_at_unix_ms,
                    const ModelDetails& details, grace::v1::ModelInfo* info);
 

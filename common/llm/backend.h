@@ -71,6 +71,10 @@ struct BackendConfig {
   std::string base_url;      // http://127.0.0.1:8000 or https://api.openai.com/v1
   std::string api_key_env = "OPENAI_API_KEY";
   std::string api_key_file;
+  // An API key over plain http:// to a host other than loopback is refused
+  // unless this is set (--allow-insecure-http): it would cross the network
+  // in clear text.
+  bool allow_insecure_http = false;
   std::vector<std::string> replay_files;
   std::string sim_preset = "gpt-4o";
   HttpOptions http;
@@ -89,6 +93,11 @@ StatusOr<std::unique_ptr<Backend>> MakeSimBackend(const BackendConfig& config);
 // variable; neither set is fine (local servers need no key). A named file
 // that cannot be read is FAILED_PRECONDITION.
 StatusOr<std::string> ReadApiKey(const BackendConfig& config);
+
+// OK unless base_url is plain http:// to a host that is not loopback
+// (localhost, 127.0.0.0/8, ::1): FAILED_PRECONDITION naming --base-url and
+// --allow-insecure-http. Checked when an API key is set.
+Status CheckKeyTransport(std::string_view base_url);
 
 // The endpoint URL for base ("http://h:1" or "http://h:1/v1") and path
 // ("chat/completions").

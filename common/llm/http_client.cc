@@ -73,15 +73,19 @@ size_t ReadHeader(char* data, size_t size, size_t n, void* user) {
 
 bool Retriable(long status) { return status == 429 || status == 408 || (status >= 500 && status <= 599); }
 
-std::string Excerpt(const std::string& body) {
-  std::string e = body.substr(0, 200);
+}  // namespace
+
+std::string BodyExcerpt(std::string_view body) {
+  std::string e(body.substr(0, kLoggedBodyBytes));
   for (char& c : e) {
     if (c == '\n' || c == '\r') c = ' ';
   }
-  return body.size() > 200 ? e + "..." : e;
+  return body.size() > kLoggedBodyBytes ? e + "..." : e;
 }
 
-}  // namespace
+void LogBodyExcerpt(std::string_view url, std::string_view what, std::string_view body) {
+  spdlog::warn("{} answered {}: {}", url, what, BodyExcerpt(body));
+}
 
 struct HttpClient::Attempt {
   CURLcode curl = CURLE_OK;
@@ -256,7 +260,8 @@ StatusOr<HttpResponse> HttpClient::PostJson(const std::string& url, const std::s
               a.curl == CURLE_SEND_ERROR || a.curl == CURLE_PARTIAL_FILE;
     } else {
       const long s = a.response.status;
-      const std::string m = where + " answered HTTP " + std::to_string(s) + tries + ": " + Excerpt(a.response.body);
+      LogBodyExcerpt(where, "HTTP " + std::to_string(s) + tries, a.response.body);
+      const std::string m = where + " answered HTTP " + std::to_string(s) + tries + " (the body is in grace-llm's log)";
       if (s == 429) {
         last = ResourceExhausted(m);
       } else if (s >= 500) {

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <mutex>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/core/status.h"
@@ -29,6 +30,14 @@ struct HttpOptions {
   int retry_after_max_ms = 30000;  // a longer Retry-After gives up at once
   int max_concurrency = 16;        // requests in flight across all threads
 };
+
+// Bodies of failed or malformed answers go to the log only, cut to
+// kLoggedBodyBytes on one line: they may echo the prompt, account or key
+// details, and callers of the gRPC API must not see them.
+inline constexpr size_t kLoggedBodyBytes = 200;
+std::string BodyExcerpt(std::string_view body);
+// spdlog::warn "<url> answered <what>: <excerpt>".
+void LogBodyExcerpt(std::string_view url, std::string_view what, std::string_view body);
 
 struct HttpResponse {
   long status = 0;
@@ -48,7 +57,8 @@ class HttpClient {
   // content; other outcomes after retries are errors:
   //   429 -> RESOURCE_EXHAUSTED, 5xx / connection failure -> UNAVAILABLE,
   //   timeout -> DEADLINE_EXCEEDED, 401/403 -> PERMISSION_DENIED,
-  //   other 4xx -> FAILED_PRECONDITION (with the body's start).
+  //   other 4xx -> FAILED_PRECONDITION. The body of a failed answer is
+  //   logged (LogBodyExcerpt) but not put into the Status.
   //   the call's deadline -> DEADLINE_EXCEEDED, cancelled -> CANCELLED.
   // `headers` ("Authorization: Bearer ...") are sent but never logged.
   StatusOr<HttpResponse> PostJson(const std::string& url, const std::string& body,

@@ -33,10 +33,12 @@ StatusOr<json> ParseAnswer(const HttpResponse& r, const std::string& url) {
   }
   json j = json::parse(r.body, nullptr, false);
   if (j.is_discarded() || !j.is_object()) {
-    return Internal("backend " + url + " answered malformed JSON: " + r.body.substr(0, 120));
+    LogBodyExcerpt(url, "malformed JSON", r.body);
+    return Internal("backend " + url + " answered malformed JSON (its start is in grace-llm's log)");
   }
   if (!j.contains("choices") || !j["choices"].is_array() || j["choices"].empty() || !j["choices"][0].is_object()) {
-    return Internal("backend " + url + " answered without choices: " + r.body.substr(0, 120));
+    LogBodyExcerpt(url, "JSON without choices", r.body);
+    return Internal("backend " + url + " answered without choices (its start is in grace-llm's log)");
   }
   return j;
 }
@@ -226,6 +228,39 @@ StatusOr<std::string> ReadApiKey(const BackendConfig& config) {
   return std::string();
 }
 
+static bool IsLoopbackHost(std::string_view host) {
+  if (host == "localhost" || host == "::1" || host == "[::1]") return true;
+  // 127.0.0.0/8, written as a dotted quad.
+  if (!host.starts_with("127.")) return false;
+  int dots = 0;
+  for (char c : host) {
+    if (c == '.') {
+      ++dots;
+    } else if (c < '0' || c > '9') {
+      return false;
+    }
+  }
+  return dots == 3;
+}
+
+Status CheckKeyTransport(std::string_view base_url) {
+  if (!base_url.starts_with("http://")) return Status::Ok();
+  std::string_view authority = base_url.substr(7);
+  authority = authority.substr(0, authority.find_first_of("/?#"));
+  if (const size_t at = authority.rfind('@'); at != std::string_view::npos) authority.remove_prefix(at + 1);
+  std::string_view host = authority;
+  if (host.starts_with('[')) {
+    host = host.substr(0, host.find(']') + 1);
+  } else if (const size_t colon = host.rfind(':'); colon != std::string_view::npos) {
+    host = host.substr(0, colon);
+  }
+  if (IsLoopbackHost(host)) return Status::Ok();
+  return FailedPrecondition("--base-url uses plain http:// to '" + std::string(host) +
+                            "', which is not loopback: the API key (--api-key-env / --api-key-file) would cross the "
+                            "network in clear text; use https://, or give --allow-insecure-http "
+                            "(GRACE_ALLOW_INSECURE_HTTP=true) if the network is trusted");
+}
+
 StatusOr<std::unique_ptr<Backend>> MakeOpenAiBackend(const BackendConfig& config, bool chat) {
   const std::string kind = chat ? "openai-chat" : "openai-completions";
   if (config.base_url.empty()) {
@@ -236,6 +271,7 @@ StatusOr<std::unique_ptr<Backend>> MakeOpenAiBackend(const BackendConfig& config
   }
   if (config.model_id.empty()) return FailedPrecondition("backend " + kind + " needs --model-id (the served model)");
   GRACE_ASSIGN_OR_RETURN(std::string key, ReadApiKey(config));
+  if (!key.empty() && !config.allow_insecure_http) GRACE_RETURN_IF_ERROR(CheckKeyTransport(config.base_url));
   return std::unique_ptr<Backend>(std::make_unique<OpenAiBackend>(config, chat, std::move(key)));
 }
 

@@ -61,8 +61,10 @@ StatusOr<std::string> ResolveTarget(std::string_view targets) {
   return out;
 }
 
-StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(std::string_view targets, std::string_view service) {
+StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(std::string_view targets, std::string_view service,
+                                                     const ChannelSecurityOptions& security) {
   GRACE_ASSIGN_OR_RETURN(const std::string target, ResolveTarget(targets));
+  GRACE_ASSIGN_OR_RETURN(const std::shared_ptr<grpc::ChannelCredentials> credentials, MakeChannelCredentials(security));
   // round_robin spreads calls over every address the resolver returns (all
   // pods of a headless Service); UNAVAILABLE (a replica going away) is
   // retried on another one.
@@ -76,7 +78,8 @@ StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(std::string_view targets, s
   args.SetMaxReceiveMessageSize(64 * 1024 * 1024);
   // Re-resolve DNS often so new pods join quickly.
   args.SetInt(GRPC_ARG_DNS_MIN_TIME_BETWEEN_RESOLUTIONS_MS, 5000);
-  return grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
+  AddChannelSecurityArgs(security, &args);
+  return grpc::CreateCustomChannel(target, credentials, args);
 }
 
 }  // namespace grace::rpc

@@ -68,9 +68,13 @@ StatusOr<HealthState> CheckHealth(const std::shared_ptr<grpc::Channel>& channel,
   return DecodeResponse(bytes);
 }
 
-Status WaitUntilServing(const std::string& target, std::chrono::milliseconds timeout) {
+Status WaitUntilServing(const std::string& target, std::chrono::milliseconds timeout,
+                        const ChannelSecurityOptions& security) {
   GRACE_ASSIGN_OR_RETURN(const std::string resolved, ResolveTarget(target));
-  auto channel = grpc::CreateChannel(resolved, grpc::InsecureChannelCredentials());
+  GRACE_ASSIGN_OR_RETURN(const auto credentials, MakeChannelCredentials(security));
+  grpc::ChannelArguments args;
+  AddChannelSecurityArgs(security, &args);
+  auto channel = grpc::CreateCustomChannel(resolved, credentials, args);
   const auto end = std::chrono::steady_clock::now() + timeout;
   Status last = Unavailable(target + " did not answer");
   while (std::chrono::steady_clock::now() < end) {

@@ -9,6 +9,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include "common/core/status.h"
+#include "common/rpc/transport_security.h"
 
 namespace grace::rpc {
 
@@ -19,6 +20,9 @@ StatusOr<HealthState> CheckHealth(const std::shared_ptr<grpc::Channel>& channel,
                                   std::chrono::milliseconds timeout);
 
 // Polls until SERVING or the timeout passes; the last error names the target.
-Status WaitUntilServing(const std::string& target, std::chrono::milliseconds timeout);
+// security: the channel's TLS options (health needs no token, but an mTLS
+// server still wants a client certificate in the handshake).
+Status WaitUntilServing(const std::string& target, std::chrono::milliseconds timeout,
+                        const ChannelSecurityOptions& security = {});
 
 }  // namespace grace::rpc

@@ -11,6 +11,8 @@
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/impl/server_builder_option.h>
+#include <grpcpp/impl/server_builder_plugin.h>
 #include <grpcpp/support/server_interceptor.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -56,6 +58,16 @@ class RpcMetricsFactory : public grpc::experimental::ServerInterceptorFactoryInt
   Metrics* metrics_;
 };
 
+// grpc++_reflection registers its plugin for every server of the process at
+// static initialisation; --reflection=false takes it out of this builder.
+class WithoutReflection : public grpc::ServerBuilderOption {
+ public:
+  void UpdateArguments(grpc::ChannelArguments*) override {}
+  void UpdatePlugins(std::vector<std::unique_ptr<grpc::ServerBuilderPlugin>>* plugins) override {
+    std::erase_if(*plugins, [](const auto& plugin) { return plugin->name() == "proto_server_reflection"; });
+  }
+};
+
 sigset_t ServerSignals() {
   sigset_t set;
   sigemptyset(&set);
@@ -79,9 +91,11 @@ void WritePortFile(const std::string& path, int grpc_port, int metrics_port) {
 }  // namespace
 
 void AddServerFlags(CLI::App& app, ServerOptions& o, int default_port, int default_metrics_port) {
-  o.listen = "0.0.0.0:" + std::to_string(default_port);
-  o.metrics_listen = "0.0.0.0:" + std::to_string(default_metrics_port);
-  app.add_option("--listen", o.listen, "gRPC address host:port (port 0 = any free port)")
+  // Loopback unless told otherwise: compose and Kubernetes give 0.0.0.0
+  // explicitly where a container must be reachable.
+  o.listen = "127.0.0.1:" + std::to_string(default_port);
+  o.metrics_listen = "127.0.0.1:" + std::to_string(default_metrics_port);
+  app.add_option("--listen", o.listen, "gRPC address host:port (port 0 = any free port; 0.0.0.0 = every interface)")
       ->envname("GRACE_LISTEN")
       ->capture_default_str();
   app.add_option("--metrics-listen", o.metrics_listen, "Prometheus /metrics address host:port")
@@ -99,6 +113,7 @@ void AddServerFlags(CLI::App& app, ServerOptions& o, int default_port, int defau
       ->envname("GRACE_SHUTDOWN_GRACE_MS")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  AddServerSecurityFlags(app, o.security);
 }
 
 void BlockServerSignals() {
@@ -132,8 +147,13 @@ Status Server::Start() {
   absl::SetMutexDeadlockDetectionMode(absl::OnDeadlockCycle::kIgnore);
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  // Health checks stay open (the auth processor lets them through without
+  // credentials); everything else follows --auth-tokens.
+  GRACE_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials,
+                         MakeServerCredentials(options_.security, metrics_.get()));
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(options_.listen, grpc::InsecureServerCredentials(), &grpc_port_);
+  if (!options_.security.reflection) builder.SetOption(std::make_unique<WithoutReflection>());
+  builder.AddListeningPort(options_.listen, credentials, &grpc_port_);
   // gRPC enables SO_REUSEPORT by default: a second process on the same port
   // would then share traffic silently instead of failing to start.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
@@ -152,8 +172,12 @@ Status Server::Start() {
   }
   SetServing(false);
   if (!options_.port_file.empty()) WritePortFile(options_.port_file, grpc_port_, metrics_port_);
-  spdlog::info("{} serving gRPC on port {} (--listen {}), metrics on port {} (--metrics-listen {})", service_,
-               grpc_port_, options_.listen, metrics_port_, options_.metrics_listen);
+  const ServerSecurityOptions& sec = options_.security;
+  spdlog::info("{} serving gRPC on port {} (--listen {}, {}{}{}), metrics on port {} (--metrics-listen {})", service_,
+               grpc_port_, options_.listen,
+               !sec.tls() ? "plaintext" : sec.tls_client_ca.empty() ? "TLS" : "mutual TLS",
+               sec.auth_tokens.empty() ? "" : ", bearer tokens / certificate names from --auth-tokens",
+               sec.reflection ? ", reflection on" : ", reflection off", metrics_port_, options_.metrics_listen);
   return Status::Ok();
 }
 

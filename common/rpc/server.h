@@ -1,7 +1,10 @@
 // Server bootstrap shared by the four services: gRPC server with health
 // checking and reflection, Prometheus metrics on their own port, RPC metrics
-// for every method, standard flags with GRACE_* environment fallbacks,
-// graceful shutdown on SIGTERM/SIGINT and a reload hook on SIGHUP.
+// for every method, TLS / mTLS / bearer tokens (transport_security.h),
+// standard flags with GRACE_* environment fallbacks, graceful shutdown on
+// SIGTERM/SIGINT and a reload hook on SIGHUP. Both ports bind to loopback
+// unless an address is given, so a binary started by hand is not reachable
+// from the network by accident.
 #pragma once
 
 #include <atomic>
@@ -16,6 +19,7 @@
 
 #include "common/core/status.h"
 #include "common/rpc/metrics.h"
+#include "common/rpc/transport_security.h"
 
 namespace grace::rpc {
 
@@ -25,10 +29,12 @@ struct ServerOptions {
   std::string port_file;       // if set, {"grpc":P,"metrics":Q} is written here once bound
   std::string log_level = "info";
   int shutdown_grace_ms = 10000;  // in-flight calls get this long to finish
+  ServerSecurityOptions security{};  // plaintext, no authentication, reflection on by default
 };
 
-// Adds --listen, --metrics-listen, --port-file, --log-level, --shutdown-grace-ms,
-// each with a GRACE_<FLAG> environment fallback.
+// Adds --listen, --metrics-listen (both 127.0.0.1:<default> unless given),
+// --port-file, --log-level, --shutdown-grace-ms and the security flags
+// (AddServerSecurityFlags), each with a GRACE_<FLAG> environment fallback.
 void AddServerFlags(CLI::App& app, ServerOptions& options, int default_port, int default_metrics_port);
 
 // Blocks SIGTERM, SIGINT and SIGHUP in the calling thread and every thread it

@@ -19,6 +19,10 @@ void AddLlmFlags(CLI::App& app, grace::llm::ScorerConfig& c, LlmServiceOptions& 
       ->capture_default_str();
   app.add_option("--api-key-file", b.api_key_file, "File holding the API key (wins over --api-key-env)")
       ->envname("GRACE_API_KEY_FILE");
+  app.add_option("--allow-insecure-http", b.allow_insecure_http,
+                 "Send the API key over plain http:// to a host that is not loopback (refused otherwise)")
+      ->envname("GRACE_ALLOW_INSECURE_HTTP")
+      ->capture_default_str();
   app.add_option("--replay", b.replay_files,
                  "Replay file (repeatable): manners_db_{t5,davinci}_results.csv or JSONL "
                  "{\"scene_id\",\"action\",\"probs\":[5]} per line")

@@ -23,7 +23,7 @@ StatusOr<std::unique_ptr<Backends>> Backends::Create(const BackendTargets& targe
   b->targets_ = {targets.gate, targets.llm, targets.autoencoder};
   std::array<std::shared_ptr<grpc::Channel>, kBackendCount> channels;
   for (int i = 0; i < kBackendCount; ++i) {
-    auto channel = rpc::MakeChannel(b->targets_[i], kServices[i]);
+    auto channel = rpc::MakeChannel(b->targets_[i], kServices[i], targets.security);
     // The message names the flag: "--gate: ...".
     if (!channel.ok()) return channel.status().WithContext(kFlags[i]);
     channels[i] = std::move(*channel);
@@ -91,6 +91,14 @@ Status Backends::Describe(Backend backend, const grpc::Status& status) const {
                          " at a running " + std::string(kServices[i]));
     case grpc::StatusCode::DEADLINE_EXCEEDED:
       return DeadlineExceeded(where + " did not answer before the deadline");
+    case grpc::StatusCode::UNAUTHENTICATED:
+    case grpc::StatusCode::PERMISSION_DENIED:
+      // The orchestrator's own identity was refused: a deployment error, not
+      // the caller's (whose credentials the orchestrator already accepted).
+      return FailedPrecondition(where + " refused the orchestrator's credentials (" +
+                                std::string(rpc::GrpcCodeName(static_cast<int>(status.error_code()))) + ": " + msg +
+                                "); give the orchestrator --tls-client-cert/--tls-client-key or --token-file that the "
+                                "backend's --auth-tokens grants 'internal'");
     case grpc::StatusCode::UNIMPLEMENTED:
       return FailedPrecondition(where + " does not serve " + std::string(kServices[i]) + ": " + msg);
     default:

@@ -19,6 +19,7 @@
 #include <prometheus/registry.h>
 
 #include "common/core/status.h"
+#include "common/rpc/transport_security.h"
 #include "grace/v1/autoencoder.grpc.pb.h"
 #include "grace/v1/gate.grpc.pb.h"
 #include "grace/v1/llm.grpc.pb.h"
@@ -29,6 +30,9 @@ struct BackendTargets {
   std::string gate = "127.0.0.1:7101";
   std::string llm = "127.0.0.1:7102";
   std::string autoencoder = "127.0.0.1:7103";
+  // One client identity towards all three backends (--tls-ca,
+  // --tls-client-cert, --tls-client-key, --token-file, --tls-server-name).
+  rpc::ChannelSecurityOptions security{};
 };
 
 enum class Backend { kGate = 0, kLlm = 1, kAutoencoder = 2 };

@@ -22,6 +22,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--llm", targets.llm, "grace-llm address(es)")->envname("GRACE_LLM")->capture_default_str();
   app.add_option("--autoencoder", targets.autoencoder, "grace-autoencoder address(es)")->envname("GRACE_AUTOENCODER")->capture_default_str();
+  // The orchestrator's client side towards the backends.
+  grace::rpc::AddChannelSecurityFlags(app, targets.security);
   int backend_timeout_ms = static_cast<int>(assess.backend_timeout.count());
   app.add_option("--backend-timeout-ms", backend_timeout_ms,
                  "Deadline of backend calls when the client sets none (a client deadline always wins)")

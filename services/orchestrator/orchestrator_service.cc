@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "common/rpc/grpc_status.h"
+#include "common/rpc/transport_security.h"
 #include "services/orchestrator/assess_stream.h"
 #include "services/orchestrator/explain.h"
 #include "services/orchestrator/stack_model_info.h"
@@ -75,8 +76,14 @@ grpc::ServerUnaryReactor* OrchestratorService::GetModelInfo(grpc::CallbackServer
                                                             const grace::v1::GetModelInfoRequest*,
                                                             grace::v1::ModelInfo* response) {
   auto* reactor = context->DefaultReactor();
+  // Any known client may ask what is served; the details (backend
+  // addresses, LLM endpoint, cache) are for operators (permission admin).
+  const bool details = rpc::CallerOf(*context).Has(security::Permission::kAdmin);
   CollectModelInfo(*backends_, assessor_.DeadlineFor(*context), started_at_unix_ms_, response,
-                   [reactor] { reactor->Finish(grpc::Status::OK); });
+                   [reactor, response, details] {
+                     if (!details) response->mutable_details()->clear();
+                     reactor->Finish(grpc::Status::OK);
+                   });
   return reactor;
 }
 

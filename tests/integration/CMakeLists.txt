@@ -34,3 +34,9 @@ add_dependencies(integration_routes_test grace_python_protos)
 foreach(t integration_routes_test integration_resilience_test integration_mannersdb_routes_test)
   add_dependencies(${t} grace grace-gate grace-autoencoder grace-llm grace-orchestrator)
 endforeach()
+
+# The secure stack (`grace up --tls`) from a third-party grpcio client:
+# tokens, permissions, mTLS, certificate rotation, no token in logs/metrics.
+add_test(NAME integration_security_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/security_test.py)
+set_tests_properties(integration_security_test PROPERTIES ENVIRONMENT "GRACE_BINARY_DIR=${PROJECT_BINARY_DIR}"
+                     SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS integration)

@@ -17,9 +17,10 @@
 namespace grace::cli {
 namespace {
 
-Status RunAssessCommand(const client::SceneFlags& a) {
+Status RunAssessCommand(client::SceneFlags a) {
   GRACE_ASSIGN_OR_RETURN(const grace::v1::AssessRequest req, client::AssessRequestFromFlags(a));
-  GRACE_ASSIGN_OR_RETURN(auto channel, rpc::MakeChannel(a.orchestrator, "grace.v1.OrchestratorService"));
+  GRACE_ASSIGN_OR_RETURN(const auto security, client::ResolveClientSecurity(a.security, &a.orchestrator));
+  GRACE_ASSIGN_OR_RETURN(auto channel, rpc::MakeChannel(a.orchestrator, "grace.v1.OrchestratorService", security));
   auto stub = grace::v1::OrchestratorService::NewStub(channel);
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(a.deadline_ms));
@@ -38,6 +39,7 @@ void RegisterAssess(CLI::App& root) {
   auto a = std::make_shared<client::SceneFlags>();
   CLI::App* cmd = root.add_subcommand("assess", "Assess one scene through the orchestrator and print the answer");
   client::AddOrchestratorFlag(cmd, a->orchestrator);
+  client::AddClientSecurityFlags(cmd, a->security);
   cmd->add_option("--json", a->json_in,
                   "Read the request from this JSON file ({\"scene_id\",\"robot\",\"features\",\"labels\"|"
                   "\"explanation_text\"} or the proto JSON of an AssessRequest)")

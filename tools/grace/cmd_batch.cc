@@ -21,9 +21,11 @@ struct BatchArgs {
   std::string in, out, orchestrator, only, summary_json;
   int concurrency = 4, batch_size = 64, deadline_ms = 30000, max_attempts = 5, limit = 0;
   bool no_explanations = false, quiet = false;
+  client::ClientSecurity security;
 };
 
-Status RunBatchCommand(const BatchArgs& a) {
+Status RunBatchCommand(BatchArgs a) {
+  GRACE_ASSIGN_OR_RETURN(const auto security, client::ResolveClientSecurity(a.security, &a.orchestrator));
   GRACE_ASSIGN_OR_RETURN(client::SceneFile file, client::ReadSceneFile(a.in));
   std::vector<grace::v1::AssessRequest> requests = std::move(file.requests);
   if (!a.only.empty()) {
@@ -43,6 +45,7 @@ Status RunBatchCommand(const BatchArgs& a) {
                                : "");
   client::BatchOptions o;
   o.orchestrator = a.orchestrator;
+  o.security = security;
   o.out_path = a.out;
   o.concurrency = a.concurrency;
   o.batch_size = a.batch_size;
@@ -73,6 +76,7 @@ void RegisterBatch(CLI::App& root) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--out", args->out, "Output JSONL (appended; scenes already answered are skipped)")->required();
   client::AddOrchestratorFlag(cmd, args->orchestrator);
+  client::AddClientSecurityFlags(cmd, args->security);
   cmd->add_option("--concurrency", args->concurrency, "Calls in flight")->check(CLI::Range(1, 256))->capture_default_str();
   cmd->add_option("--batch-size", args->batch_size, "Scenes per AssessBatch call (1 = unary Assess)")
       ->check(CLI::Range(1, 10000))

@@ -36,6 +36,7 @@ struct BenchArgs {
       scenes = 200;
   bool json = false, stack = false;
   client::StackFlags stack_args;
+  client::ClientSecurity security;
 };
 
 std::string CpuModel() {
@@ -70,8 +71,9 @@ StatusOr<std::vector<grace::v1::AssessRequest>> BenchPool(const BenchArgs& a, co
 }
 
 // One pass over the pool so every LLM answer is cached before measuring.
-Status WarmCache(const std::string& target, const std::vector<grace::v1::AssessRequest>& pool) {
-  GRACE_ASSIGN_OR_RETURN(auto channel, rpc::MakeChannel(target, "grace.v1.OrchestratorService"));
+Status WarmCache(const std::string& target, const rpc::ChannelSecurityOptions& security,
+                 const std::vector<grace::v1::AssessRequest>& pool) {
+  GRACE_ASSIGN_OR_RETURN(auto channel, rpc::MakeChannel(target, "grace.v1.OrchestratorService", security));
   auto stub = grace::v1::OrchestratorService::NewStub(channel);
   for (size_t i = 0; i < pool.size(); i += 50) {
     grace::v1::AssessBatchRequest req;
@@ -98,20 +100,23 @@ Status RunBenchCommand(const BenchArgs& a) {
   std::unique_ptr<client::Stack> stack;
   client::DataChoice data;
   std::string target = a.orchestrator;
+  GRACE_ASSIGN_OR_RETURN(rpc::ChannelSecurityOptions security, client::ResolveClientSecurity(a.security, &target));
   json report = {{"machine", MachineJson()}};
-  if (a.stack) {
+  // --tls is about the stack the bench starts: it implies --stack.
+  if (a.stack || a.stack_args.tls) {
     client::StackFlags sa = a.stack_args;
     if (sa.llm_backend == "auto") sa.llm_backend = "sim";  // the bench needs answers for every scene
     GRACE_ASSIGN_OR_RETURN(stack, client::BringUp(sa, &data));
     target = stack->orchestrator().address();
+    security = stack->ClientSecurity();
     std::cerr << "stack:\n" << stack->Describe();
     std::this_thread::sleep_for(std::chrono::seconds(1));
     report["rss_mb_idle"] = RssJson(*stack);
     report["data"] = data.description;
   }
-  GRACE_ASSIGN_OR_RETURN(const auto pool, BenchPool(a, a.stack ? &data : nullptr));
+  GRACE_ASSIGN_OR_RETURN(const auto pool, BenchPool(a, stack ? &data : nullptr));
   std::cerr << "warming the LLM cache with " << pool.size() << " scenes\n";
-  GRACE_RETURN_IF_ERROR(WarmCache(target, pool));
+  GRACE_RETURN_IF_ERROR(WarmCache(target, security, pool));
   std::vector<std::string> modes;
   if (a.mode == "all") {
     modes = {"unary", "batch", "stream"};
@@ -122,6 +127,7 @@ Status RunBenchCommand(const BenchArgs& a) {
   for (const std::string& mode : modes) {
     client::LoadOptions o;
     o.target = target;
+    o.security = security;
     o.mode = mode;
     o.duration_s = a.duration_s;
     o.warmup_s = a.warmup_s;
@@ -190,9 +196,13 @@ void RegisterBench(CLI::App& root) {
   cmd->add_option("--scenes", a->scenes, "Distinct scenes in the pool (0 = all in the file)")->capture_default_str();
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->add_option("--json-out", a->json_out, "Also write the JSON report here");
-  cmd->add_flag("--stack", a->stack, "Start the four services first (like grace up, sim LLM) and stop them after");
+  cmd->add_flag("--stack", a->stack,
+                "Start the four services first (like grace up, sim LLM; --tls: mutual TLS and tokens on every hop) "
+                "and stop them after");
   a->stack_args.dir = "grace-bench";
   client::AddStackFlags(cmd, a->stack_args);
+  // --stack is taken (start a stack): a running stack's file is --stack-file.
+  client::AddClientSecurityFlags(cmd, a->security, "--stack-file");
   cmd->callback([a] { client::RunReportingFailure([&] { return RunBenchCommand(*a); }); });
 }
 

@@ -63,12 +63,14 @@ json ExplanationsJson(const grace::v1::ExplainScoresResponse& resp) {
   return out;
 }
 
-Status RunExplainCommand(const ExplainArgs& a) {
+Status RunExplainCommand(ExplainArgs a) {
   GRACE_ASSIGN_OR_RETURN(const grace::v1::AssessRequest req, client::AssessRequestFromFlags(a.scene));
   grace::v1::ExplainScoresRequest er;
   *er.mutable_scene() = req.scene();
   GRACE_RETURN_IF_ERROR(AddHumanScores(a.scores, &er));
-  GRACE_ASSIGN_OR_RETURN(auto channel, rpc::MakeChannel(a.scene.orchestrator, "grace.v1.OrchestratorService"));
+  GRACE_ASSIGN_OR_RETURN(const auto security, client::ResolveClientSecurity(a.scene.security, &a.scene.orchestrator));
+  GRACE_ASSIGN_OR_RETURN(auto channel,
+                         rpc::MakeChannel(a.scene.orchestrator, "grace.v1.OrchestratorService", security));
   auto stub = grace::v1::OrchestratorService::NewStub(channel);
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(a.scene.deadline_ms));
@@ -94,6 +96,7 @@ void RegisterExplain(CLI::App& root) {
   CLI::App* cmd = root.add_subcommand(
       "explain-scores", "Ask the orchestrator's Explain for scores a person gave to a scene (autoencoder c1 path)");
   client::AddOrchestratorFlag(cmd, a->scene.orchestrator);
+  client::AddClientSecurityFlags(cmd, a->scene.security);
   cmd->add_option("--json", a->scene.json_in, "Read the scene from this JSON file")->check(CLI::ExistingFile);
   cmd->add_option("--features", a->scene.features, "The 29 feature values, comma-separated");
   cmd->add_option("--feature", a->scene.feature_pairs, "One feature as name=value; repeat")->take_all();

@@ -12,6 +12,7 @@
 
 #include "common/rpc/channel.h"
 #include "common/rpc/health.h"
+#include "tools/grace/client/cli_flags.h"
 #include "tools/grace/command.h"
 
 namespace grace::cli {
@@ -23,6 +24,9 @@ struct HealthOptions {
   int timeout_ms = 2000;
   int wait_ms = 0;
   bool quiet = false;
+  // Health needs no token, but a TLS server needs --tls-ca, and an mTLS one a
+  // client certificate.
+  client::ClientSecurity security;
 };
 
 // A listen address ("0.0.0.0:7101", "[::]:7101", ":7101") names every
@@ -55,7 +59,20 @@ int RunHealth(const HealthOptions& o) {
     std::cerr << "grace health: --addr " << o.addr << ": " << target.status().message() << "\n";
     return 2;
   }
-  auto channel = grpc::CreateChannel(*target, grpc::InsecureChannelCredentials());
+  std::string unused_orchestrator;
+  auto security = client::ResolveClientSecurity(o.security, &unused_orchestrator);
+  if (!security.ok()) {
+    std::cerr << "grace health: " << security.status().message() << "\n";
+    return 2;
+  }
+  auto credentials = rpc::MakeChannelCredentials(*security);
+  if (!credentials.ok()) {
+    std::cerr << "grace health: " << credentials.status().message() << "\n";
+    return 2;
+  }
+  grpc::ChannelArguments args;
+  rpc::AddChannelSecurityArgs(*security, &args);
+  auto channel = grpc::CreateCustomChannel(*target, *credentials, args);
   // One check, or (--wait-ms) poll until SERVING: the last answer decides.
   const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(o.wait_ms);
   StatusOr<rpc::HealthState> state = rpc::CheckHealth(channel, o.service, std::chrono::milliseconds(o.timeout_ms));
@@ -88,6 +105,7 @@ void RegisterHealthCommands(CLI::App& root) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cmd->add_flag("-q,--quiet", opts->quiet, "Print nothing; the exit code tells");
+  client::AddClientSecurityFlags(cmd, opts->security);
   cmd->callback([opts] { ExitCode() = RunHealth(*opts); });
 }
 

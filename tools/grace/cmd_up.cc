@@ -7,6 +7,7 @@
 #include <memory>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "tools/grace/client/cli_flags.h"
 #include "tools/grace/client/stack_flags.h"
@@ -17,6 +18,34 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// How to call the stack: a grace command and, for a TLS stack, a Python
+// grpcio snippet with the stack's CA, client certificate and token.
+void PrintHowToCall(const client::Stack& stack, const std::string& state_file) {
+  const nlohmann::json s = stack.State();
+  const std::string address = s.value("orchestrator", std::string());
+  if (!s.contains("tls_ca")) {
+    std::cout << "try:  grace assess --orchestrator " << address
+              << " --features ...   |   grace batch --orchestrator " << address << " --in FILE --out out.jsonl\n";
+    return;
+  }
+  std::cout << "mutual TLS on every hop; clients need the CA, a client certificate and a token (all in " << state_file
+            << "):\n"
+            << "try:  grace assess --stack " << state_file << " --features ...   |   grace batch --stack " << state_file
+            << " --in FILE --out out.jsonl\n"
+            << "      (or --orchestrator " << address << " --tls-ca " << s["tls_ca"].get<std::string>()
+            << " --tls-client-cert " << s["tls_client_cert"].get<std::string>() << " --tls-client-key "
+            << s["tls_client_key"].get<std::string>() << " --token-file " << s["token_file"].get<std::string>()
+            << ")\n"
+            << "python (/usr/bin/python3, grpcio):\n"
+            << "  import grpc, json\n"
+            << "  s = json.load(open('" << state_file << "'))\n"
+            << "  read = lambda key: open(s[key], 'rb').read()\n"
+            << "  creds = grpc.composite_channel_credentials(\n"
+            << "      grpc.ssl_channel_credentials(read('tls_ca'), read('tls_client_key'), read('tls_client_cert')),\n"
+            << "      grpc.access_token_call_credentials(read('token_file').decode().strip()))\n"
+            << "  channel = grpc.secure_channel(s['orchestrator'], creds)\n";
+}
+
 Status RunUpCommand(const client::StackFlags& a) {
   // Block the stop signals before any thread exists, so sigwait gets them.
   sigset_t set;
@@ -26,12 +55,12 @@ Status RunUpCommand(const client::StackFlags& a) {
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
   GRACE_ASSIGN_OR_RETURN(auto stack, client::BringUp(a, nullptr));
   std::cout << "GRACE stack is up:\n" << stack->Describe();
-  std::cout << "try:  grace assess --orchestrator " << stack->orchestrator().address()
-            << " --features ...   |   grace batch --orchestrator " << stack->orchestrator().address()
-            << " --in FILE --out out.jsonl\n";
   const std::string state = fs::absolute(a.dir).string() + "/stack.json";
+  // Written in the foreground too: clients read the addresses and the TLS
+  // credentials from it (--stack), and `grace down` works either way.
+  GRACE_RETURN_IF_ERROR(stack->WriteStateFile(state));
+  PrintHowToCall(*stack, state);
   if (a.detach) {
-    GRACE_RETURN_IF_ERROR(stack->WriteStateFile(state));
     stack->Release();
     std::cout << "detached; state in " << state << "; stop with: grace down --dir " << a.dir << "\n";
     std::cout.flush();
@@ -43,6 +72,8 @@ Status RunUpCommand(const client::StackFlags& a) {
   sigwait(&set, &sig);
   std::cerr << "stopping (orchestrator first, in-flight calls finish)\n";
   stack->Stop();
+  std::error_code ec;
+  fs::remove(state, ec);
   std::cerr << "stopped\n";
   return Status::Ok();
 }
@@ -60,7 +91,9 @@ Status RunDownCommand(const std::string& dir) {
 void RegisterUpDown(CLI::App& root) {
   auto a = std::make_shared<client::StackFlags>();
   CLI::App* up = root.add_subcommand(
-      "up", "Start gate, llm, autoencoder and orchestrator on loopback (training missing artifacts first)");
+      "up",
+      "Start gate, llm, autoencoder and orchestrator on loopback (training missing artifacts first); --tls: mutual "
+      "TLS on every hop and client tokens, credentials listed in DIR/stack.json");
   client::AddStackFlags(up, *a);
   up->add_flag("--detach", a->detach, "Write DIR/stack.json and return, leaving the services running");
   up->callback([a] { client::RunReportingFailure([&] { return RunUpCommand(*a); }); });

@@ -191,7 +191,8 @@ StatusOr<std::vector<std::string>> CompletedSceneIds(const std::string& path) {
 StatusOr<BatchSummary> RunBatch(const std::vector<grace::v1::AssessRequest>& requests, const BatchOptions& options) {
   if (options.concurrency < 1) return InvalidArgument("--concurrency must be at least 1");
   if (options.batch_size < 1) return InvalidArgument("--batch-size must be at least 1");
-  auto channel = rpc::MakeChannel(options.orchestrator, "grace.v1.OrchestratorService");
+  GRACE_RETURN_IF_ERROR(rpc::CheckChannelSecurity(options.security));
+  auto channel = rpc::MakeChannel(options.orchestrator, "grace.v1.OrchestratorService", options.security);
   if (!channel.ok()) return channel.status().WithContext("--orchestrator");
   GRACE_ASSIGN_OR_RETURN(const std::vector<std::string> done_ids, CompletedSceneIds(options.out_path));
   const std::unordered_set<std::string> done(done_ids.begin(), done_ids.end());

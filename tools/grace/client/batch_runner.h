@@ -12,12 +12,14 @@
 #include <nlohmann/json.hpp>
 
 #include "common/core/status.h"
+#include "common/rpc/transport_security.h"
 #include "grace/v1/orchestrator.pb.h"
 
 namespace grace::client {
 
 struct BatchOptions {
   std::string orchestrator;  // address list or dns:/// name
+  rpc::ChannelSecurityOptions security{};  // TLS, client certificate, token
   std::string out_path;      // JSONL, appended
   int concurrency = 4;       // calls in flight
   int batch_size = 64;       // scenes per AssessBatch call; 1 = unary Assess

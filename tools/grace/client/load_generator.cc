@@ -55,13 +55,16 @@ double Percentile(std::vector<double>& v, double q) {
   return v[k];
 }
 
-std::shared_ptr<grpc::Channel> NewChannel(const std::string& target, int index) {
+std::shared_ptr<grpc::Channel> NewChannel(const std::string& target, int index,
+                                          const std::shared_ptr<grpc::ChannelCredentials>& credentials,
+                                          const rpc::ChannelSecurityOptions& security) {
   grpc::ChannelArguments args;
+  rpc::AddChannelSecurityArgs(security, &args);
   // Distinct channel args give each channel its own connection.
   args.SetInt("grace.bench.connection", index);
   args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
   args.SetMaxReceiveMessageSize(64 * 1024 * 1024);
-  return grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(), args);
+  return grpc::CreateCustomChannel(target, credentials, args);
 }
 
 // One completion-queue thread driving `inflight` concurrent unary or batch
@@ -299,7 +302,8 @@ StatusOr<LoadReport> RunLoad(const LoadOptions& o) {
   if (o.duration_s > 120 || o.runs > 20) return InvalidArgument("bench is bounded: --duration-s <= 120, --runs <= 20");
   GRACE_ASSIGN_OR_RETURN(const std::string target, rpc::ResolveTarget(o.target));
   std::vector<std::shared_ptr<grpc::Channel>> channels;
-  for (int i = 0; i < o.connections; ++i) channels.push_back(NewChannel(target, i));
+  GRACE_ASSIGN_OR_RETURN(const auto credentials, rpc::MakeChannelCredentials(o.security));
+  for (int i = 0; i < o.connections; ++i) channels.push_back(NewChannel(target, i, credentials, o.security));
   for (auto& c : channels) {
     if (!c->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(5))) {
       return Unavailable("cannot connect to the orchestrator at " + o.target);
@@ -334,6 +338,9 @@ nlohmann::json LoadReport::ToJson() const {
   for (const auto& r : runs) runs_json.push_back(r.ToJson());
   return {{"mode", options.mode},
           {"target", options.target},
+          {"tls", options.security.tls()},
+          {"mtls", !options.security.tls_client_cert.empty()},
+          {"token", !options.security.token_file.empty()},
           {"concurrency", options.concurrency},
           {"batch_size", options.mode == "batch" ? options.batch_size : 1},
           {"stream_window", options.stream_window},
@@ -346,8 +353,12 @@ nlohmann::json LoadReport::ToJson() const {
 }
 
 std::string LoadReport::ToText() const {
-  std::string out = fmt::format("bench assess --mode {}: {} in flight{}, {} run(s) of {:.0f} s ({} distinct scenes)\n",
-                                options.mode, options.concurrency,
+  const rpc::ChannelSecurityOptions& sec = options.security;
+  const std::string transport = !sec.tls()                      ? "plaintext"
+                                : sec.tls_client_cert.empty()   ? "TLS"
+                                                                : "mTLS";
+  std::string out = fmt::format("bench assess --mode {} ({}{}): {} in flight{}, {} run(s) of {:.0f} s ({} distinct scenes)\n",
+                                options.mode, transport, sec.token_file.empty() ? "" : " + token", options.concurrency,
                                 options.mode == "batch"  ? fmt::format(", {} scenes per call", options.batch_size)
                                 : options.mode == "stream" ? fmt::format(" streams x window {}", options.stream_window)
                                                            : "",

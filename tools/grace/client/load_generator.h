@@ -12,12 +12,14 @@
 #include <nlohmann/json.hpp>
 
 #include "common/core/status.h"
+#include "common/rpc/transport_security.h"
 #include "grace/v1/orchestrator.pb.h"
 
 namespace grace::client {
 
 struct LoadOptions {
   std::string target;           // orchestrator address
+  rpc::ChannelSecurityOptions security{};  // TLS, client certificate, token (bench --tls)
   std::string mode = "unary";   // unary | batch | stream
   double duration_s = 5;        // measured part of each run
   double warmup_s = 1;          // before each run, not measured

@@ -134,7 +134,7 @@ StatusOr<std::unique_ptr<ServiceProcess>> ServiceProcess::Start(ProcessSpec spec
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
       const auto step = std::min(left, std::chrono::milliseconds(1000));
       if (step.count() <= 0) return fail("did not become SERVING in time");
-      Status st = rpc::WaitUntilServing(proc->address(), step);
+      Status st = rpc::WaitUntilServing(proc->address(), step, spec.health_security);
       if (st.ok()) break;
       if (!proc->Running()) {
         return fail("exited with status " + std::to_string(proc->exit_status_) + " before SERVING");

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/core/status.h"
+#include "common/rpc/transport_security.h"
 
 namespace grace::client {
 
@@ -25,6 +26,9 @@ struct ProcessSpec {
   // attached ones die with it (PR_SET_PDEATHSIG).
   bool detach = false;
   bool wait_serving = true;        // wait for health SERVING, not only the port file
+  // How the health check reaches a TLS service (CA and, for mTLS, a client
+  // certificate; health needs no token).
+  rpc::ChannelSecurityOptions health_security{};
   std::chrono::milliseconds ready_timeout{60000};
 };
 

@@ -10,6 +10,7 @@
 #include "common/core/explanation.h"
 #include "common/core/status.h"
 #include "grace/v1/orchestrator.pb.h"
+#include "tools/grace/client/cli_flags.h"
 
 namespace grace::client {
 
@@ -17,6 +18,7 @@ struct SceneFlags {
   std::string orchestrator, json_in, from, features, robot, scene_id = "cli", text, labels, output = "text";
   std::vector<std::string> feature_pairs, actions;
   int deadline_ms = 10000;
+  ClientSecurity security{};
 };
 
 // "robot_proximity=close,safety=-1": a value -1/0/+1 or a pole name.

@@ -10,6 +10,8 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "common/security/stack_credentials.h"
+
 namespace grace::client {
 namespace fs = std::filesystem;
 
@@ -55,6 +57,15 @@ StatusOr<std::unique_ptr<ServiceProcess>> StartOne(const StackOptions& o, const 
                fmt::format("127.0.0.1:{}", fixed ? d.metrics_port : 0),
                "--log-level",
                o.log_level};
+  if (!o.credentials_dir.empty()) {
+    // Every hop is mutual TLS: each service presents its own certificate,
+    // requires one signed by the stack's CA, and checks the token table.
+    const security::StackCredentialPaths paths = security::StackPaths(o.credentials_dir);
+    const std::string service(d.service);
+    spec.args.insert(spec.args.end(), {"--tls-cert", paths.Cert(service), "--tls-key", paths.Key(service),
+                                       "--tls-client-ca", paths.ca, "--auth-tokens", paths.tokens});
+    spec.health_security = {.tls_ca = paths.ca, .tls_client_cert = paths.client_cert, .tls_client_key = paths.client_key};
+  }
   spec.args.insert(spec.args.end(), args.begin(), args.end());
   spec.port_file = (fs::path(o.work_dir) / (name + ".port.json")).string();
   spec.log_file = (fs::path(o.work_dir) / (name + ".log")).string();
@@ -79,6 +90,7 @@ StatusOr<std::unique_ptr<Stack>> Stack::Start(const StackOptions& o) {
   if (o.gate_model.empty()) return InvalidArgument("no gate model (--gate-model)");
   if (o.autoencoder_model.empty()) return InvalidArgument("no autoencoder model (--autoencoder-model)");
   auto stack = std::unique_ptr<Stack>(new Stack());
+  stack->credentials_dir_ = o.credentials_dir;
   // The backends load their models in parallel: start all, then wait. Each
   // Start already waits for SERVING, so start them one after another but
   // the slow ones (model loads) overlap little; the sets are small.
@@ -96,6 +108,13 @@ StatusOr<std::unique_ptr<Stack>> Stack::Start(const StackOptions& o) {
   if (st.ok()) {
     std::vector<std::string> args{"--gate", AddressList(stack->gates_), "--llm", AddressList(stack->llms_),
                                   "--autoencoder", AddressList(stack->autoencoders_)};
+    if (!o.credentials_dir.empty()) {
+      // The orchestrator's certificate names grace-orchestrator, the one
+      // identity the backends' token table grants `internal`.
+      const security::StackCredentialPaths paths = security::StackPaths(o.credentials_dir);
+      args.insert(args.end(), {"--tls-ca", paths.ca, "--tls-client-cert", paths.Cert("orchestrator"),
+                               "--tls-client-key", paths.Key("orchestrator")});
+    }
     args.insert(args.end(), o.orchestrator_args.begin(), o.orchestrator_args.end());
     auto p = StartOne(o, kOrchestrator, 0, args);
     if (p.ok()) {
@@ -151,7 +170,24 @@ nlohmann::json Stack::State() const {
   for (auto* set : {&gates_, &llms_, &autoencoders_}) {
     for (const auto& p : *set) add(*p);
   }
-  return {{"services", services}};
+  nlohmann::json state = {{"services", services}};
+  if (orchestrator_) state["orchestrator"] = orchestrator_->address();
+  if (!credentials_dir_.empty()) {
+    const security::StackCredentialPaths paths = security::StackPaths(credentials_dir_);
+    state["tls_ca"] = paths.ca;
+    state["tls_client_cert"] = paths.client_cert;
+    state["tls_client_key"] = paths.client_key;
+    state["token_file"] = paths.client_token;
+    state["admin_token_file"] = paths.admin_token;
+  }
+  return state;
+}
+
+rpc::ChannelSecurityOptions Stack::ClientSecurity() const {
+  if (credentials_dir_.empty()) return {};
+  const security::StackCredentialPaths paths = security::StackPaths(credentials_dir_);
+  return {.tls_ca = paths.ca, .tls_client_cert = paths.client_cert, .tls_client_key = paths.client_key,
+          .token_file = paths.client_token};
 }
 
 Status Stack::WriteStateFile(const std::string& path) const {

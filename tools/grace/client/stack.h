@@ -38,6 +38,11 @@ struct StackOptions {
   bool detach = false;
   std::string log_level = "info";
   std::chrono::milliseconds ready_timeout{90000};
+  // A `grace certs --tokens` directory (common/security/stack_credentials.h):
+  // when set, every service serves mutual TLS with its own certificate and
+  // checks DIR/tokens.txt, and the orchestrator presents its certificate to
+  // the backends (which grant that name only `internal`).
+  std::string credentials_dir;
 };
 
 class Stack {
@@ -59,7 +64,13 @@ class Stack {
   std::vector<std::unique_ptr<ServiceProcess>>& autoencoders() { return autoencoders_; }
   std::vector<ServiceProcess*> All();
 
+  // {"services": [...]} and, for a TLS stack, what a client needs:
+  // orchestrator, tls_ca, tls_client_cert, tls_client_key, token_file,
+  // admin_token_file.
   nlohmann::json State() const;
+  // The client side of a TLS stack (CA, client certificate, client token);
+  // plaintext options for a plaintext stack.
+  rpc::ChannelSecurityOptions ClientSecurity() const;
   Status WriteStateFile(const std::string& path) const;
   std::string Describe() const;  // addresses and metrics URLs, one line each
 
@@ -67,6 +78,7 @@ class Stack {
   Stack() = default;
   std::vector<std::unique_ptr<ServiceProcess>> gates_, llms_, autoencoders_;
   std::unique_ptr<ServiceProcess> orchestrator_;
+  std::string credentials_dir_;
   bool released_ = false;
 };
 

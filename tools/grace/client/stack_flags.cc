@@ -3,6 +3,8 @@
 #include <filesystem>
 #include <iostream>
 
+#include "common/security/stack_credentials.h"
+
 namespace grace::client {
 
 namespace fs = std::filesystem;
@@ -28,6 +30,10 @@ void AddStackFlags(CLI::App* cmd, StackFlags& a) {
   cmd->add_flag("--fixed-ports", a.fixed_ports, "Default ports 7100-7103 / 9100-9103 instead of free ones");
   cmd->add_option("--bin-dir", a.bin_dir, "Build directory holding services/*/grace-* (default: this grace's)");
   cmd->add_option("--log-level", a.log_level, "Log level of the services")->capture_default_str();
+  cmd->add_flag("--tls", a.tls,
+                "Mutual TLS on every hop and bearer tokens for clients: certificates and tokens are made in "
+                "--certs-dir (kept when already there)");
+  cmd->add_option("--certs-dir", a.certs_dir, "Where --tls keeps the CA, certificates and tokens (default DIR/certs)");
 }
 
 StatusOr<std::unique_ptr<Stack>> BringUp(const StackFlags& a, DataChoice* data_out) {
@@ -77,6 +83,16 @@ StatusOr<std::unique_ptr<Stack>> BringUp(const StackFlags& a, DataChoice* data_o
   o.fixed_ports = a.fixed_ports;
   o.detach = a.detach;
   o.log_level = a.log_level;
+  if (a.tls) {
+    security::StackCredentialOptions credentials;
+    credentials.dir = a.certs_dir.empty() ? dir + "/certs" : fs::absolute(a.certs_dir).string();
+    credentials.tokens = true;
+    GRACE_ASSIGN_OR_RETURN(const security::StackCredentialPaths paths, security::WriteStackCredentials(credentials));
+    std::cerr << "tls: mutual TLS on every hop, CA " << paths.ca << ", tokens in " << paths.tokens << "\n";
+    o.credentials_dir = paths.dir;
+  } else if (!a.certs_dir.empty()) {
+    return InvalidArgument("--certs-dir needs --tls");
+  }
   if (data_out) *data_out = data;
   return Stack::Start(o);
 }
