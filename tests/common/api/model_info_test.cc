@@ -28,5 +28,15 @@ TEST(FillModelInfo, FillsEveryFieldAndReplacesDetails) {
   EXPECT_EQ(info.details().at("threshold"), "0.5");
 }
 
+TEST(FillModelInfo, RedactsSecretsAndPaths) {
+  grace::v1::ModelInfo info;
+  FillModelInfo("llm", "m", 1,
+                {{"base_url", "https://key:secret@llm.example.com/v1?api-key=k"},
+                 {"cache_l2", "sqlite:/srv/private/llm.db"}},
+                &info);
+  EXPECT_EQ(info.details().at("base_url"), "https://***@llm.example.com/v1?***");
+  EXPECT_EQ(info.details().at("cache_l2"), "sqlite:llm.db");
+}
+
 }  // namespace
 }  // namespace grace::api

@@ -7,6 +7,9 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
+#include <sstream>
 
 #include "common/data/twin.h"
 #include "common/llm/backend.h"
@@ -376,6 +379,62 @@ TEST(OpenAiConfigTest, MissingSettingsSayWhatToConfigure) {
   EXPECT_EQ(MakeBackend(c).status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(EndpointUrl("http://h:1/v1/", "completions"), "http://h:1/v1/completions");
   EXPECT_EQ(EndpointUrl("http://h:1", "chat/completions"), "http://h:1/v1/chat/completions");
+}
+
+TEST(OpenAiConfigTest, ApiKeyOverPlainHttpToANetworkHostIsRefused) {
+  setenv("GRACE_TEST_OPENAI_KEY", "sk-never-in-clear", 1);
+  BackendConfig c;
+  c.kind = "openai-chat";
+  c.model_id = "m";
+  c.api_key_env = "GRACE_TEST_OPENAI_KEY";
+  c.base_url = "http://llm.example.com:8000/v1";
+  auto refused = MakeBackend(c);
+  EXPECT_EQ(refused.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_THAT(refused.status().message(), HasSubstr("--allow-insecure-http"));
+  EXPECT_THAT(refused.status().message(), HasSubstr("llm.example.com"));
+  EXPECT_THAT(refused.status().message(), ::testing::Not(HasSubstr("sk-never")));
+  // User info does not hide the host; IPv6 brackets are read.
+  c.base_url = "http://u@10.0.0.7:8000";
+  EXPECT_EQ(MakeBackend(c).status().code(), StatusCode::kFailedPrecondition);
+  c.base_url = "http://[fd00::1]:8000";
+  EXPECT_EQ(MakeBackend(c).status().code(), StatusCode::kFailedPrecondition);
+  // Loopback, https and the explicit opt-in are fine.
+  for (const char* ok : {"http://127.0.0.1:8000", "http://localhost:8000/v1", "http://[::1]:8000",
+                         "https://llm.example.com/v1"}) {
+    c.base_url = ok;
+    EXPECT_TRUE(MakeBackend(c).ok()) << ok;
+  }
+  c.base_url = "http://llm.example.com:8000/v1";
+  c.allow_insecure_http = true;
+  EXPECT_TRUE(MakeBackend(c).ok());
+  // Without a key there is nothing to protect.
+  unsetenv("GRACE_TEST_OPENAI_KEY");
+  c.allow_insecure_http = false;
+  EXPECT_TRUE(MakeBackend(c).ok());
+  EXPECT_EQ(CheckKeyTransport("http://127.example.com:1").code(), StatusCode::kFailedPrecondition);
+}
+
+// An error body goes to the log (truncated), never into the Status that
+// reaches gRPC callers.
+TEST_F(OpenAiBackendTest, ErrorBodiesAreLoggedButNotReturned) {
+  std::ostringstream log;
+  auto previous = spdlog::default_logger();
+  auto logger = std::make_shared<spdlog::logger>("capture", std::make_shared<spdlog::sinks::ostream_sink_mt>(log));
+  spdlog::set_default_logger(logger);
+  auto b = Make(true);
+  server_.SetMode(Mode::kServerError);
+  auto failed = Ask(*b, "chat-letter");
+  server_.SetMode(Mode::kMalformedJson);
+  auto malformed = Ask(*b, "chat-letter");
+  spdlog::set_default_logger(previous);
+  ASSERT_FALSE(failed.ok());
+  EXPECT_THAT(failed.status().message(), HasSubstr("HTTP 500"));
+  EXPECT_THAT(failed.status().message(), ::testing::Not(HasSubstr("internal error")));
+  EXPECT_THAT(malformed.status().message(), ::testing::Not(HasSubstr("choices")));
+  EXPECT_THAT(log.str(), HasSubstr(R"({"error":{"message":"internal error"}})"));
+  EXPECT_THAT(log.str(), HasSubstr(R"({"choices": [ {"message": )"));
+  EXPECT_EQ(BodyExcerpt(std::string(500, 'x')), std::string(kLoggedBodyBytes, 'x') + "...");
+  EXPECT_EQ(BodyExcerpt("a\nb"), "a b");
 }
 
 }  // namespace
