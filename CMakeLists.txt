@@ -10,6 +10,11 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(GRACE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(GRACE_TSAN "Build with ThreadSanitizer (scripts/test-sanitizers.sh tsan)" OFF)
+# libFuzzer targets in tests/fuzz (clang only; scripts/fuzz.sh). Every library
+# gets coverage instrumentation and ASan + UBSan, so a finding anywhere in the
+# parsing code stops the fuzzer.
+option(GRACE_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 option(GRACE_BENCHMARKS "Build the Google Benchmark binaries" ON)
 option(GRACE_TESTS "Build the tests" ON)
 
@@ -19,8 +24,22 @@ if(CCACHE_PROGRAM)
 endif()
 
 add_compile_options(-Wall -Wextra)
+if((GRACE_SANITIZE AND GRACE_TSAN) OR (GRACE_FUZZ AND GRACE_TSAN))
+  message(FATAL_ERROR "GRACE_TSAN cannot be combined with GRACE_SANITIZE or GRACE_FUZZ (one sanitizer runtime per binary)")
+endif()
 if(GRACE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(GRACE_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+if(GRACE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "GRACE_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

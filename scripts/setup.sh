@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian packages the build and tests need (only those missing),
-# then configures and builds into ${GRACE_BUILD_DIR:-build}. Sourced by
+# then configures and builds into ${GRACE_BUILD_DIR:-build} (all targets, or
+# those in GRACE_BUILD_TARGETS). Sourced by
 # scripts/test.sh and scripts/demo.sh; safe to run again.
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -27,4 +28,5 @@ export CCACHE_BASEDIR=$repo CCACHE_NOHASHDIR=true
 mkdir -p "$CCACHE_DIR"
 jobs=${GRACE_JOBS:-$(nproc)}
 cmake -S "$repo" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=${GRACE_BUILD_TYPE:-RelWithDebInfo} ${GRACE_CMAKE_ARGS:-} >/dev/null
-cmake --build "$build" -j "$jobs"
+# GRACE_BUILD_TARGETS: build only these (scripts/test-sanitizers.sh tsan).
+cmake --build "$build" -j "$jobs" ${GRACE_BUILD_TARGETS:+--target $GRACE_BUILD_TARGETS}

@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include "common/llm/backend.h"
+#include "common/llm/openai_response.h"
 
 namespace grace::llm {
 namespace {
@@ -21,38 +22,6 @@ std::string WithoutPlaceholder(const std::string& text) {
     while (!t.empty() && t.back() == ' ') t.pop_back();
   }
   return t;
-}
-
-// Checks the answer is JSON we can read; protocol violations are INTERNAL
-// (the backend broke the API contract), a missing logprobs field is
-// FAILED_PRECONDITION (the server or model must be configured to give them).
-StatusOr<json> ParseAnswer(const HttpResponse& r, const std::string& url) {
-  if (r.content_type.find("json") == std::string::npos) {
-    return Internal("backend " + url + " answered content type '" + r.content_type +
-                    "', expected application/json (is --base-url an OpenAI-compatible API?)");
-  }
-  json j = json::parse(r.body, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) {
-    return Internal("backend " + url + " answered malformed JSON: " + r.body.substr(0, 120));
-  }
-  if (!j.contains("choices") || !j["choices"].is_array() || j["choices"].empty() || !j["choices"][0].is_object()) {
-    return Internal("backend " + url + " answered without choices: " + r.body.substr(0, 120));
-  }
-  return j;
-}
-
-std::string AnswerText(const json& choice) {
-  if (choice.contains("message") && choice["message"].is_object() && choice["message"].contains("content") &&
-      choice["message"]["content"].is_string()) {
-    return choice["message"]["content"].get<std::string>();
-  }
-  if (choice.contains("text") && choice["text"].is_string()) return choice["text"].get<std::string>();
-  return "";
-}
-
-Status NoLogprobs(const std::string& url, const std::string& answer) {
-  return FailedPrecondition("backend " + url + " answered '" + answer +
-                            "' without logprobs; the server and model must support logprobs/top_logprobs");
 }
 
 class OpenAiBackend final : public Backend {
@@ -88,7 +57,7 @@ class OpenAiBackend final : public Backend {
   StatusOr<json> Post(const json& body, const CallContext& call) {
     GRACE_ASSIGN_OR_RETURN(HttpResponse r,
                            http_.PostJson(url_, body.dump(-1, ' ', false, json::error_handler_t::replace), auth_, call));
-    return ParseAnswer(r, url_);
+    return ParseOpenAiAnswer(r.content_type, r.body, url_);
   }
 
   StatusOr<TopK> Chat(const BackendQuery& q) {
@@ -98,25 +67,7 @@ class OpenAiBackend final : public Backend {
     json body{{"model", config_.model_id}, {"messages", messages}, {"max_tokens", 1},  {"temperature", 0},
               {"logprobs", true},         {"top_logprobs", 5},     {"n", 1}};
     GRACE_ASSIGN_OR_RETURN(const json j, Post(body, q.context()));
-    const json& choice = j["choices"][0];
-    TopK t;
-    t.answer = AnswerText(choice);
-    const json* content = nullptr;
-    if (choice.contains("logprobs") && choice["logprobs"].is_object() && choice["logprobs"].contains("content") &&
-        choice["logprobs"]["content"].is_array() && !choice["logprobs"]["content"].empty()) {
-      content = &choice["logprobs"]["content"][0];
-    }
-    if (!content || !content->contains("top_logprobs") || !(*content)["top_logprobs"].is_array()) {
-      return NoLogprobs(url_, t.answer);
-    }
-    for (const auto& e : (*content)["top_logprobs"]) {
-      if (e.is_object() && e.contains("token") && e["token"].is_string() && e.contains("logprob") &&
-          e["logprob"].is_number()) {
-        t.tokens.push_back({e["token"].get<std::string>(), e["logprob"].get<double>()});
-      }
-    }
-    if (t.tokens.empty()) return NoLogprobs(url_, t.answer);
-    return t;
+    return ChatTopK(j, url_);
   }
 
   StatusOr<TopK> NextToken(const BackendQuery& q) {
@@ -124,19 +75,7 @@ class OpenAiBackend final : public Backend {
     if (!q.prompt->system.empty()) prompt = q.prompt->system + "\n\n" + prompt;
     json body{{"model", config_.model_id}, {"prompt", prompt}, {"max_tokens", 1}, {"temperature", 0}, {"logprobs", 5}};
     GRACE_ASSIGN_OR_RETURN(const json j, Post(body, q.context()));
-    const json& choice = j["choices"][0];
-    TopK t;
-    t.answer = AnswerText(choice);
-    if (!choice.contains("logprobs") || !choice["logprobs"].is_object() ||
-        !choice["logprobs"].contains("top_logprobs") || !choice["logprobs"]["top_logprobs"].is_array() ||
-        choice["logprobs"]["top_logprobs"].empty() || !choice["logprobs"]["top_logprobs"][0].is_object()) {
-      return NoLogprobs(url_, t.answer);
-    }
-    for (const auto& [token, lp] : choice["logprobs"]["top_logprobs"][0].items()) {
-      if (lp.is_number()) t.tokens.push_back({token, lp.get<double>()});
-    }
-    std::sort(t.tokens.begin(), t.tokens.end(), [](const auto& a, const auto& b) { return a.logprob > b.logprob; });
-    return t;
+    return NextTokenTopK(j, url_);
   }
 
   // The davinci method: the prompt with each letter in place of "{}", echoed
@@ -155,37 +94,7 @@ class OpenAiBackend final : public Backend {
       json body{{"model", config_.model_id}, {"prompt", prompt}, {"max_tokens", 0},
                 {"temperature", 0},          {"echo", true},     {"logprobs", 0}};
       GRACE_ASSIGN_OR_RETURN(const json j, Post(body, q.context()));
-      const json& choice = j["choices"][0];
-      if (!choice.contains("logprobs") || !choice["logprobs"].is_object() ||
-          !choice["logprobs"].contains("token_logprobs") || !choice["logprobs"]["token_logprobs"].is_array() ||
-          choice["logprobs"]["token_logprobs"].empty()) {
-        return NoLogprobs(url_, AnswerText(choice));
-      }
-      const json& lps = choice["logprobs"]["token_logprobs"];
-      const json* offsets = choice["logprobs"].contains("text_offset") && choice["logprobs"]["text_offset"].is_array()
-                                ? &choice["logprobs"]["text_offset"]
-                                : nullptr;
-      const json* tokens = choice["logprobs"].contains("tokens") && choice["logprobs"]["tokens"].is_array()
-                               ? &choice["logprobs"]["tokens"]
-                               : nullptr;
-      double sum = 0;
-      bool any = false;
-      for (size_t i = 0; i < lps.size(); ++i) {
-        bool covers;
-        if (offsets && i < offsets->size() && (*offsets)[i].is_number()) {
-          const size_t off = (*offsets)[i].get<size_t>();
-          size_t len = 1;
-          if (tokens && i < tokens->size() && (*tokens)[i].is_string()) len = (*tokens)[i].get<std::string>().size();
-          covers = off + len > letter_pos && off < prompt.size();
-        } else {
-          covers = i + 1 == lps.size();  // without offsets: the last token
-        }
-        if (covers && lps[i].is_number()) {
-          sum += lps[i].get<double>();
-          any = true;
-        }
-      }
-      if (!any) return NoLogprobs(url_, AnswerText(choice));
+      GRACE_ASSIGN_OR_RETURN(const double sum, EchoLetterLogprob(j, letter_pos, prompt.size(), url_));
       t.tokens.push_back({letter, sum});
     }
     std::sort(t.tokens.begin(), t.tokens.end(), [](const auto& a, const auto& b) { return a.logprob > b.logprob; });

@@ -10,6 +10,11 @@ grace_add_test(integration_resilience_test SOURCES resilience_test.cc LIBS grace
 # Real MANNERS-DB (8 actions) through the stack `grace up --data real` builds.
 grace_add_test(integration_mannersdb_routes_test SOURCES mannersdb_routes_test.cc LIBS grace_itest_support)
 
+# Soak: a paced mix of every call form, bad input, cancelled streams and a
+# reload for GRACE_SOAK_SECONDS (60 in ctest); memory, fds and threads
+# checked at the end (README "Proof of robustness").
+grace_add_test(integration_soak_test SOURCES soak_test.cc LIBS grace_itest_support)
+
 # The Python messages for the third-party client test (protoc --python_out;
 # the stubs are written by hand with grpc.Channel.unary_unary).
 set(py_out ${CMAKE_CURRENT_BINARY_DIR}/python)
@@ -31,6 +36,6 @@ add_custom_target(grace_python_protos ALL DEPENDS ${py_files})
 add_dependencies(integration_routes_test grace_python_protos)
 
 # The tests start these processes: build them with the tests.
-foreach(t integration_routes_test integration_resilience_test integration_mannersdb_routes_test)
+foreach(t integration_routes_test integration_resilience_test integration_mannersdb_routes_test integration_soak_test)
   add_dependencies(${t} grace grace-gate grace-autoencoder grace-llm grace-orchestrator)
 endforeach()

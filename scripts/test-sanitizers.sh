@@ -1,0 +1,106 @@
+#!/usr/bin/env bash
+# The sanitizer suites (README "Proof of robustness"); .ci/run calls it after
+# scripts/test.sh.
+#   bash scripts/test-sanitizers.sh [asan|tsan|all]     (default all)
+# asan: AddressSanitizer + UBSan build in build-asan (GRACE_ASAN_BUILD_DIR),
+#       the whole ctest suite minus the exclusions below.
+# tsan: ThreadSanitizer build in build-tsan (GRACE_TSAN_BUILD_DIR) of only
+#       the concurrent parts (common/llm, common/rpc, the services, the
+#       orchestrator, the integration tests) and their tests.
+# Every sanitizer report goes to a file under <build>/sanitizer-logs (child
+# processes too: the integration tests' services inherit the options), and a
+# suite passes only when ctest passes AND no report file was written, so a
+# report in a service process that the test itself did not notice still
+# fails the suite. Each suite also runs its canary (tests/sanitizer): a
+# planted defect that must be caught, named in the report.
+set -euo pipefail
+repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+what=${1:-all}
+case "$what" in asan|tsan|all) ;; *) echo "usage: $0 [asan|tsan|all]" >&2; exit 2 ;; esac
+supp=$repo/tests/sanitizer
+
+# Fails when a report file exists; prints the reports.
+check_logs() {
+  local logs=$1 name=$2
+  if compgen -G "$logs/*" >/dev/null; then
+    echo "$name: sanitizer reports written (the suite fails even where ctest passed):" >&2
+    for f in "$logs"/*; do echo "== $f" >&2; head -60 "$f" >&2; done
+    return 1
+  fi
+  echo "$name: no sanitizer report"
+}
+
+run_asan() {
+  local build=${GRACE_ASAN_BUILD_DIR:-$repo/build-asan}
+  local t0=$SECONDS
+  # Benchmarks are not tests: not built.
+  GRACE_BUILD_DIR=$build GRACE_CMAKE_ARGS="-DGRACE_SANITIZE=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
+    bash "$repo/scripts/setup.sh" || return 1
+  echo "asan: build took $((SECONDS - t0)) s"
+  local logs=$build/sanitizer-logs
+  rm -rf "$logs" && mkdir -p "$logs"
+  # Excluded, with why:
+  #   deploy_flags: checks that each runtime image installs the libraries the
+  #     binaries load (ldd); sanitized binaries load libasan/libubsan, which
+  #     no image has, by design. It runs in the normal suite.
+  #   label containers: the podman compose stack, not part of any ctest run
+  #     in CI (ctest -LE containers there too).
+  #   Soak.*: its pass criterion is resident memory, which ASan's quarantine
+  #     (freed memory held back to catch use-after-free) makes grow by design.
+  local exclude='^deploy_flags$|^Soak\.'
+  # errexit does not apply inside a function called with ||: keep the codes.
+  local t1=$SECONDS rc=0
+  (
+    cd "$build"
+    export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:log_path=$logs/asan:detect_stack_use_after_return=0${GRACE_ASAN_OPTIONS:+:$GRACE_ASAN_OPTIONS}"
+    export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_path=$logs/ubsan"
+    export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
+    ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -LE containers -E "$exclude"
+  ) || rc=1
+  echo "asan: tests took $((SECONDS - t1)) s"
+  check_logs "$logs" asan || rc=1
+  return $rc
+}
+
+# The tests of the concurrent parts, by binary (tests/CMakeLists.txt labels
+# each GoogleTest test with its binary's name).
+tsan_tests=(
+  llm_openai_backend_test llm_cache_test llm_labeller_test llm_prompt_key_memo_test llm_worker_pool_test
+  rpc_test rpc_transport_security_test
+  gate_service_test llm_service_test llm_process_test autoencoder_service_test
+  orchestrator_service_test
+  integration_routes_test integration_resilience_test integration_mannersdb_routes_test
+)
+
+run_tsan() {
+  local build=${GRACE_TSAN_BUILD_DIR:-$repo/build-tsan}
+  local t0=$SECONDS
+  # Only what those tests need (the integration tests depend on the service
+  # binaries and `grace`), and the canary.
+  GRACE_BUILD_DIR=$build GRACE_CMAKE_ARGS="-DGRACE_TSAN=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
+    GRACE_BUILD_TARGETS="${tsan_tests[*]} sanitizer_canary_race" bash "$repo/scripts/setup.sh" || return 1
+  echo "tsan: build took $((SECONDS - t0)) s"
+  local logs=$build/sanitizer-logs
+  rm -rf "$logs" && mkdir -p "$logs"
+  local labels
+  labels="^($(IFS='|'; echo "${tsan_tests[*]}")|sanitizer_canary)\$"
+  # errexit does not apply inside a function called with ||: keep the codes.
+  local t1=$SECONDS rc=0
+  (
+    cd "$build"
+    # ignore_noninstrumented_modules: Debian's gRPC, protobuf and Abseil are
+    # not built with TSan, so the memcpy/free interceptors called from them
+    # would record accesses whose synchronisation TSan cannot see (see
+    # tsan.supp for the rest).
+    export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$supp/tsan.supp:log_path=$logs/tsan${GRACE_TSAN_OPTIONS:+:$GRACE_TSAN_OPTIONS}"
+    ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -L "$labels" ${GRACE_TSAN_CTEST_ARGS:-}
+  ) || rc=1
+  echo "tsan: tests took $((SECONDS - t1)) s"
+  check_logs "$logs" tsan || rc=1
+  return $rc
+}
+
+status=0
+if [ "$what" = asan ] || [ "$what" = all ]; then run_asan || status=1; fi
+if [ "$what" = tsan ] || [ "$what" = all ]; then run_tsan || status=1; fi
+exit $status

@@ -1,0 +1,26 @@
+# Canaries: each plants one defect of the kind its sanitizer exists to find
+# and is expected to die with that sanitizer's report. check_canary.sh turns
+# "died with a report naming the canary" into a passing test, so a suite that
+# has stopped catching defects (options lost, a suppression too broad, the
+# runtime not linked) fails. Built only in the sanitizer builds: without the
+# sanitizer the planted defect is plain undefined behaviour.
+set(check ${CMAKE_CURRENT_SOURCE_DIR}/check_canary.sh)
+if(GRACE_SANITIZE)
+  add_executable(sanitizer_canary_uaf canary_uaf.cc)
+  add_test(NAME sanitizer_canary_asan
+           COMMAND sh ${check} $<TARGET_FILE:sanitizer_canary_uaf> "AddressSanitizer: heap-use-after-free"
+                   PlantedUseAfterFree)
+  # The report must reach the test's output (not the suite's log_path files,
+  # which the suite requires to stay empty).
+  set_tests_properties(sanitizer_canary_asan PROPERTIES TIMEOUT 60 LABELS sanitizer_canary
+                       ENVIRONMENT "ASAN_OPTIONS=halt_on_error=1:detect_leaks=1")
+endif()
+if(GRACE_TSAN)
+  add_executable(sanitizer_canary_race canary_race.cc)
+  target_link_libraries(sanitizer_canary_race PRIVATE Threads::Threads)
+  add_test(NAME sanitizer_canary_tsan
+           COMMAND sh ${check} $<TARGET_FILE:sanitizer_canary_race> "ThreadSanitizer: data race" PlantedRace)
+  # The suite's suppressions stay on: they must not hide a race in project code.
+  set_tests_properties(sanitizer_canary_tsan PROPERTIES TIMEOUT 60 LABELS sanitizer_canary
+                       ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1:ignore_noninstrumented_modules=1:suppressions=${PROJECT_SOURCE_DIR}/tests/sanitizer/tsan.supp")
+endif()
