@@ -8,10 +8,11 @@
 if(GRACE_FUZZ)
   add_custom_target(grace_fuzz)
 endif()
+add_library(grace_fuzz_replay_main STATIC replay_main.cc)
 function(grace_fuzz_target name)
   cmake_parse_arguments(F "" "" "LIBS" ${ARGN})
-  add_executable(fuzz_${name}_replay ${name}_fuzz.cc replay_main.cc)
-  target_link_libraries(fuzz_${name}_replay PRIVATE ${F_LIBS})
+  add_executable(fuzz_${name}_replay ${name}_fuzz.cc)
+  target_link_libraries(fuzz_${name}_replay PRIVATE ${F_LIBS} grace_fuzz_replay_main)
   add_test(NAME fuzz_${name}_corpus
            COMMAND fuzz_${name}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
   set_tests_properties(fuzz_${name}_corpus PROPERTIES TIMEOUT 300 LABELS fuzz)

@@ -3,8 +3,10 @@
 repository root: python3 tests/fuzz/make_seeds.py). Every value is made up
 for the fuzzers (no MANNERS-DB content): one valid input per format and a
 few near misses, so the fuzzers start inside each parser's accepting paths.
-The gate artifact seeds are trained by `grace` (corpus/gate_artifact/README
-says how); this script leaves them alone."""
+The gate artifact seed lr.json is trained by `grace` on a tiny SYNTHETIC twin
+(`grace data synth --seed 1 --scenes-per-robot 10 --out T` then `grace train
+gate --data T/annotations.csv --model lr --no-cv --out lr.json`, compacted);
+this script leaves corpus/gate_artifact alone."""
 
 import base64
 import json
