@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The sanitizer suites (README "Proof of robustness"); .ci/run calls it after
-# scripts/test.sh.
+# The sanitizer suites (README "Proof of robustness"). Not yet called by
+# .ci/run: it goes there (after scripts/test.sh) once a full run of both
+# suites has been seen green.
 #   bash scripts/test-sanitizers.sh [asan|tsan|all]     (default all)
 # asan: AddressSanitizer + UBSan build in build-asan (GRACE_ASAN_BUILD_DIR),
 #       the whole ctest suite minus the exclusions below.

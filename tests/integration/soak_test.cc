@@ -3,7 +3,7 @@
 // cancelled mid-way -- with a SIGHUP reload of the gate and the autoencoder
 // half way. At the end: no valid call failed, every service still runs, its
 // resident memory grew less than 5% after warm-up, and its open file
-// descriptors and threads are back to where they were before the load.
+// descriptors and threads are back to where they were, idle, after warm-up.
 //
 // Knobs (environment; a bad value fails the test naming it):
 //   GRACE_SOAK_SECONDS        length of the load (default 60; the ctest)
@@ -206,23 +206,31 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
   const std::vector<grace::v1::AssessRequest>& pool = file->requests;
 
   const std::vector<client::ServiceProcess*> procs = (*stack)->All();
-  std::this_thread::sleep_for(std::chrono::seconds(1));
-  std::vector<ProcSample> base, warm, last;
-  for (auto* p : procs) base.push_back(Sample(p->pid()));
-
   const int workers = 4;
-  const auto start = Clock::now();
-  const auto end = start + std::chrono::seconds(*seconds);
   Tally tally;
-  std::vector<std::thread> threads;
-  for (int w = 0; w < workers; ++w) {
-    threads.emplace_back(Worker, (*stack)->orchestrator().address(), std::cref(pool), w,
-                         static_cast<double>(*rate) / workers, end, *cancel == 1, &tally);
-  }
-  // Warm-up: a fifth of the run, at least 5 s; then the RSS reference.
-  std::this_thread::sleep_until(start + std::max(std::chrono::seconds(5), std::chrono::seconds(*seconds / 5)));
+  // Runs the workers until `end`, then waits for them.
+  auto load = [&](Clock::time_point end) {
+    std::vector<std::thread> threads;
+    for (int w = 0; w < workers; ++w) {
+      threads.emplace_back(Worker, (*stack)->orchestrator().address(), std::cref(pool), w,
+                           static_cast<double>(*rate) / workers, end, *cancel == 1, &tally);
+    }
+    return threads;
+  };
+  std::vector<ProcSample> idle, warm, last;
+  for (auto* p : procs) idle.push_back(Sample(p->pid()));
+  // Warm-up: a fifth of the run, at least 5 s. Channels connect and gRPC's
+  // thread pools grow on first traffic, so the baseline is taken after it,
+  // once idle again (1 s).
+  const auto warm_time = std::max(std::chrono::seconds(5), std::chrono::seconds(*seconds / 5));
+  for (auto& t : load(Clock::now() + warm_time)) t.join();
+  std::this_thread::sleep_for(std::chrono::seconds(1));
   for (auto* p : procs) warm.push_back(Sample(p->pid()));
-  std::this_thread::sleep_until(start + std::chrono::seconds(*seconds / 2));
+  // The rest, with a reload of both models half way.
+  const auto start = Clock::now();
+  const auto rest = std::chrono::seconds(*seconds) - warm_time;
+  auto threads = load(start + rest);
+  std::this_thread::sleep_until(start + rest / 2);
   (*stack)->gates()[0]->Signal(SIGHUP);
   (*stack)->autoencoders()[0]->Signal(SIGHUP);
   for (auto& t : threads) t.join();
@@ -235,7 +243,7 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
     settled = true;
     for (size_t i = 0; i < procs.size(); ++i) {
       last.push_back(Sample(procs[i]->pid()));
-      settled = settled && last[i].fds <= base[i].fds && last[i].threads <= base[i].threads;
+      settled = settled && last[i].fds <= warm[i].fds && last[i].threads <= warm[i].threads;
     }
   }
 
@@ -244,11 +252,11 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
          << " batches of 10, " << tally.bad << " bad inputs, " << tally.streams << " streams, " << tally.cancelled
          << " cancelled streams, " << tally.failed << " failed\n";
   for (size_t i = 0; i < procs.size(); ++i) {
-    report << "  " << procs[i]->name() << ": rss " << Mb(base[i].rss) << " idle, " << Mb(warm[i].rss)
+    report << "  " << procs[i]->name() << ": rss " << Mb(idle[i].rss) << " at start, " << Mb(warm[i].rss)
            << " after warm-up, " << Mb(last[i].rss) << " at the end (" << std::showpos
            << (warm[i].rss ? 100.0 * (last[i].rss - warm[i].rss) / warm[i].rss : 0) << std::noshowpos
-           << "%); fds " << base[i].fds << " -> " << last[i].fds << "; threads " << base[i].threads << " -> "
-           << last[i].threads << "\n";
+           << "%); fds " << idle[i].fds << " / " << warm[i].fds << " / " << last[i].fds << "; threads "
+           << idle[i].threads << " / " << warm[i].threads << " / " << last[i].threads << "\n";
   }
   std::cout << report.str();
   {
@@ -261,8 +269,8 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
     EXPECT_TRUE(procs[i]->Running()) << procs[i]->name() << " died; log " << procs[i]->log_file() << ":\n"
                                      << client::TailOfFile(procs[i]->log_file());
     EXPECT_LE(last[i].rss, warm[i].rss * 105 / 100) << procs[i]->name() << " grew more than 5% after warm-up";
-    EXPECT_LE(last[i].fds, base[i].fds) << procs[i]->name() << " holds more file descriptors than before the load";
-    EXPECT_LE(last[i].threads, base[i].threads) << procs[i]->name() << " runs more threads than before the load";
+    EXPECT_LE(last[i].fds, warm[i].fds) << procs[i]->name() << " holds more file descriptors than after warm-up";
+    EXPECT_LE(last[i].threads, warm[i].threads) << procs[i]->name() << " runs more threads than after warm-up";
   }
 }
 
