@@ -31,8 +31,21 @@ extern "C" void LockThunk(CURL* h, curl_lock_data d, curl_lock_access a, void* u
 }
 extern "C" void UnlockThunk(CURL* h, curl_lock_data d, void* u) { HttpShareUnlock(h, static_cast<int>(d), u); }
 
+// The answer body, at most `max` bytes: returning less than it was given
+// makes curl stop the transfer with CURLE_WRITE_ERROR.
+struct BodySink {
+  std::string* body;
+  size_t max;
+  bool too_big = false;
+};
+
 size_t WriteBody(char* data, size_t size, size_t n, void* user) {
-  static_cast<std::string*>(user)->append(data, size * n);
+  auto* sink = static_cast<BodySink*>(user);
+  if (sink->body->size() + size * n > sink->max) {
+    sink->too_big = true;
+    return 0;
+  }
+  sink->body->append(data, size * n);
   return size * n;
 }
 
@@ -90,6 +103,7 @@ struct HttpClient::Attempt {
   double retry_after_s = -1;
   bool cancelled = false;      // the call was cancelled; the transfer was stopped
   bool cut_by_deadline = false;  // the attempt's timeout was the call's deadline
+  bool too_big = false;          // the body passed max_response_bytes
 };
 
 struct HttpClient::Handle {
@@ -184,7 +198,8 @@ HttpClient::Attempt HttpClient::PostOnce(Handle& handle, const std::string& url,
   curl_easy_setopt(curl, CURLOPT_TCP_KEEPALIVE, 1L);
   curl_easy_setopt(curl, CURLOPT_ACCEPT_ENCODING, "");
   curl_easy_setopt(curl, CURLOPT_WRITEFUNCTION, WriteBody);
-  curl_easy_setopt(curl, CURLOPT_WRITEDATA, &a.response.body);
+  BodySink sink{&a.response.body, static_cast<size_t>(std::max<int64_t>(0, options_.max_response_bytes))};
+  curl_easy_setopt(curl, CURLOPT_WRITEDATA, &sink);
   curl_easy_setopt(curl, CURLOPT_HEADERFUNCTION, ReadHeader);
   curl_easy_setopt(curl, CURLOPT_HEADERDATA, &h);
   curl_easy_setopt(curl, CURLOPT_ERRORBUFFER, errbuf);
@@ -214,6 +229,7 @@ HttpClient::Attempt HttpClient::PostOnce(Handle& handle, const std::string& url,
   // server sees the client go away.
   curl_multi_remove_handle(handle.multi, curl);
   curl_slist_free_all(list);
+  a.too_big = sink.too_big;
   if (a.cancelled) return a;
   if (a.curl != CURLE_OK) {
     if (a.curl_error.empty()) a.curl_error = errbuf[0] ? errbuf : curl_easy_strerror(a.curl);
@@ -244,6 +260,11 @@ StatusOr<HttpResponse> HttpClient::PostJson(const std::string& url, const std::s
     double retry_after_s = -1;
     if (a.curl == CURLE_OK && a.response.status >= 200 && a.response.status < 300) return std::move(a.response);
     bool retry = false;
+    if (a.too_big) {
+      // Asking again would fetch the same oversized answer.
+      return FailedPrecondition(where + " answered more than " + std::to_string(options_.max_response_bytes) +
+                               " bytes (--backend-max-response-bytes, GRACE_BACKEND_MAX_RESPONSE_BYTES)" + tries);
+    }
     if (a.curl == CURLE_OPERATION_TIMEDOUT && a.cut_by_deadline) {
       // The call's own deadline, not --backend-timeout-ms: nothing to retry.
       return DeadlineExceeded(where + " timed out at the call's deadline: " + a.curl_error + tries);

@@ -28,6 +28,9 @@ struct HttpOptions {
   int backoff_max_ms = 8000;
   int retry_after_max_ms = 30000;  // a longer Retry-After gives up at once
   int max_concurrency = 16;        // requests in flight across all threads
+  // A longer answer body is cut off and the call fails (not retried): one
+  // misbehaving backend must not grow grace-llm's memory without bound.
+  int64_t max_response_bytes = int64_t{1} << 20;
 };
 
 struct HttpResponse {

@@ -1,5 +1,6 @@
 // L2 tiers of the top-k cache: a SQLite file (the embedded default, WAL) or
-// a Redis hash shared by all replicas. Both store the whole record (model,
+// Redis shared by all replicas (one key per entry, with a TTL, so Redis's
+// LRU eviction drops entries rather than the whole cache). Both store the whole record (model,
 // template, prompt, k, top-k), so the cache can be exported and imported.
 #pragma once
 
@@ -47,12 +48,30 @@ class L2Cache {
   virtual Status ForEach(const std::function<Status(const CacheRecord&)>& fn) = 0;
 };
 
-// "none" / "" -> nullptr, "sqlite:PATH", "redis://HOST:PORT[/DB]". Opening
-// checks the tier works: a file that is not a SQLite database or an
-// unreachable Redis is FAILED_PRECONDITION saying what to fix.
-StatusOr<std::unique_ptr<L2Cache>> OpenL2Cache(std::string_view spec);
+// How an L2 tier is opened besides its spec.
+struct L2Options {
+  // Redis AUTH password; a password in the spec (redis://:PASSWORD@host)
+  // wins. Never logged, never in location() or errors.
+  std::string redis_password;
+  // Lifetime of a Redis entry (EX); 0 = none.
+  int64_t redis_ttl_seconds = 30 * 24 * 3600;
+  std::string redis_key_prefix = "grace:llm:topk:";
+};
+
+// "none" / "" -> nullptr, "sqlite:PATH", "redis://[:PASSWORD@]HOST:PORT[/DB]".
+// Opening checks the tier works: a file that is not a SQLite database or an
+// unreachable Redis (or a wrong or missing password) is FAILED_PRECONDITION
+// saying what to fix; messages show the spec without its password.
+StatusOr<std::unique_ptr<L2Cache>> OpenL2Cache(std::string_view spec, const L2Options& options = {});
 StatusOr<std::unique_ptr<L2Cache>> OpenSqliteCache(const std::string& path);
-StatusOr<std::unique_ptr<L2Cache>> OpenRedisCache(const std::string& host, int port, int db,
-                                                  std::string key_prefix = "grace:llm:topk");
+struct RedisTarget {
+  std::string host;
+  int port = 6379;
+  int db = 0;
+  std::string password;
+};
+StatusOr<std::unique_ptr<L2Cache>> OpenRedisCache(const RedisTarget& target, const L2Options& options = {});
+// spec with a password replaced by "***".
+std::string RedactL2Spec(std::string_view spec);
 
 }  // namespace grace::llm

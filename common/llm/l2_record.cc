@@ -36,39 +36,55 @@ StatusOr<CacheRecord> ParseRecord(std::string_view json, std::string_view where)
   return r;
 }
 
-StatusOr<std::unique_ptr<L2Cache>> OpenL2Cache(std::string_view spec) {
+std::string RedactL2Spec(std::string_view spec) {
+  if (spec.rfind("redis://", 0) != 0) return std::string(spec);
+  const std::string rest(spec.substr(8));
+  const auto at = rest.rfind('@');
+  if (at == std::string::npos) return std::string(spec);
+  return "redis://***@" + rest.substr(at + 1);
+}
+
+StatusOr<std::unique_ptr<L2Cache>> OpenL2Cache(std::string_view spec, const L2Options& options) {
   if (spec.empty() || spec == "none") return std::unique_ptr<L2Cache>();
   if (spec.rfind("sqlite:", 0) == 0) {
     std::string path(spec.substr(7));
     if (path.empty()) return InvalidArgument("--cache-l2 sqlite: needs a path (sqlite:/var/cache/grace/llm.sqlite)");
     return OpenSqliteCache(path);
   }
+  const std::string shown = RedactL2Spec(spec);
   if (spec.rfind("redis://", 0) == 0) {
     std::string rest(spec.substr(8));
-    int db = 0;
+    RedisTarget target;
+    target.password = options.redis_password;
+    // redis://[[USER]:PASSWORD@]HOST:PORT[/DB]
+    if (auto at = rest.rfind('@'); at != std::string::npos) {
+      const std::string auth = rest.substr(0, at);
+      const auto colon = auth.find(':');
+      target.password = colon == std::string::npos ? auth : auth.substr(colon + 1);
+      rest = rest.substr(at + 1);
+    }
     if (auto slash = rest.find('/'); slash != std::string::npos) {
       try {
-        db = std::stoi(rest.substr(slash + 1));
+        target.db = std::stoi(rest.substr(slash + 1));
       } catch (...) {
-        return InvalidArgument("--cache-l2 '" + std::string(spec) + "': database after '/' must be a number");
+        return InvalidArgument("--cache-l2 '" + shown + "': database after '/' must be a number");
       }
       rest = rest.substr(0, slash);
     }
     auto colon = rest.rfind(':');
-    std::string host = colon == std::string::npos ? rest : rest.substr(0, colon);
-    int port = 6379;
+    target.host = colon == std::string::npos ? rest : rest.substr(0, colon);
     if (colon != std::string::npos) {
       try {
-        port = std::stoi(rest.substr(colon + 1));
+        target.port = std::stoi(rest.substr(colon + 1));
       } catch (...) {
-        return InvalidArgument("--cache-l2 '" + std::string(spec) + "': port must be a number");
+        return InvalidArgument("--cache-l2 '" + shown + "': port must be a number");
       }
     }
-    if (host.empty()) return InvalidArgument("--cache-l2 '" + std::string(spec) + "' has no host");
-    return OpenRedisCache(host, port, db);
+    if (target.host.empty()) return InvalidArgument("--cache-l2 '" + shown + "' has no host");
+    return OpenRedisCache(target, options);
   }
-  return InvalidArgument("--cache-l2 '" + std::string(spec) +
-                         "' is not one of none, sqlite:PATH, redis://HOST:PORT[/DB]");
+  return InvalidArgument("--cache-l2 '" + shown +
+                         "' is not one of none, sqlite:PATH, redis://[:PASSWORD@]HOST:PORT[/DB]");
 }
 
 }  // namespace grace::llm

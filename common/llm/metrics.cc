@@ -19,6 +19,19 @@ LlmMetrics::LlmMetrics(std::shared_ptr<prometheus::Registry> registry, std::stri
       lookups_[t][r] = &lookups.Add({{"tier", tiers[t]}, {"result", results[r]}});
     }
   }
+  auto& circuit = prometheus::BuildGauge()
+                      .Name("grace_llm_cache_l2_circuit_open")
+                      .Help("1 while the L2 cache tier is skipped after failures (circuit breaker open)")
+                      .Register(*registry_);
+  auto& changes = prometheus::BuildCounter()
+                      .Name("grace_llm_cache_l2_circuit_changes_total")
+                      .Help("L2 circuit breaker transitions, by the state entered")
+                      .Register(*registry_);
+  for (int t = 1; t <= 2; ++t) {
+    circuit_open_[t] = &circuit.Add({{"tier", tiers[t]}});
+    circuit_changes_[t][1] = &changes.Add({{"tier", tiers[t]}, {"to", "open"}});
+    circuit_changes_[t][0] = &changes.Add({{"tier", tiers[t]}, {"to", "closed"}});
+  }
   auto& requests = prometheus::BuildCounter()
                        .Name("grace_llm_backend_requests_total")
                        .Help("LLM backend queries by final status code")
@@ -34,6 +47,13 @@ LlmMetrics::LlmMetrics(std::shared_ptr<prometheus::Registry> registry, std::stri
   duration_ = &duration.Add({{"backend", backend}},
                             prometheus::Histogram::BucketBoundaries{0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05,
                                                                     0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30, 60});
+}
+
+void LlmMetrics::L2Circuit(Tier tier, bool open) {
+  const int t = static_cast<int>(tier);
+  if (t < 1 || t > 2) return;
+  if (circuit_open_[t]) circuit_open_[t]->Set(open ? 1 : 0);
+  if (auto* c = circuit_changes_[t][open ? 1 : 0]) c->Increment();
 }
 
 void LlmMetrics::BackendRequest(StatusCode code, double seconds) {

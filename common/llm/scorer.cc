@@ -1,5 +1,7 @@
 #include "common/llm/scorer.h"
 
+#include <fstream>
+
 #include <algorithm>
 #include <cstdlib>
 #include <numeric>
@@ -44,11 +46,23 @@ StatusOr<std::unique_ptr<LlmScorer>> LlmScorer::Create(const ScorerConfig& confi
   s->config_ = config;
   if (s->config_.k < 1 || s->config_.k > 20) return InvalidArgument("k must be in 1..20");
   s->backend_ = std::move(backend);
+  s->qps_ = std::make_unique<RateLimiter>(config.llm_qps, std::max(1, static_cast<int>(config.llm_qps)));
   auto tmpl = FindPromptTemplate(config.template_id.empty() ? s->backend_->default_template() : config.template_id);
   if (!tmpl.ok()) return tmpl.status().WithContext("--template");
   s->template_ = *tmpl;
   s->template_key_ = s->template_->Key();
-  GRACE_ASSIGN_OR_RETURN(auto l2, OpenL2Cache(config.l2.empty() ? DefaultL2Spec() : config.l2));
+  L2Options l2_options;
+  l2_options.redis_ttl_seconds = config.redis_ttl_seconds;
+  if (!config.redis_password_file.empty()) {
+    std::ifstream in(config.redis_password_file);
+    if (!in) return FailedPrecondition("--redis-password-file " + config.redis_password_file + " cannot be read");
+    std::getline(in, l2_options.redis_password);
+    while (!l2_options.redis_password.empty() &&
+           (l2_options.redis_password.back() == '\r' || l2_options.redis_password.back() == ' ')) {
+      l2_options.redis_password.pop_back();
+    }
+  }
+  GRACE_ASSIGN_OR_RETURN(auto l2, OpenL2Cache(config.l2.empty() ? DefaultL2Spec() : config.l2, l2_options));
   s->metrics_ = std::make_shared<LlmMetrics>(std::move(registry), std::string(s->backend_->kind()));
   s->cache_ = std::make_unique<TopKCache>(config.l1_entries, std::chrono::seconds(config.l1_ttl_seconds),
                                           std::move(l2), s->metrics_);
@@ -65,6 +79,7 @@ StatusOr<std::shared_ptr<const TopK>> LlmScorer::Ask(const Prompt& prompt, std::
   BackendQuery q{&prompt, template_ == nullptr ? PromptForm::kQuestion : template_->form, choices, scene, action, &call};
   if (template_key != template_key_) q.form = PromptForm::kCompletion;  // label prompts end in "{}"
   auto query = [&]() -> StatusOr<TopK> {
+    GRACE_RETURN_IF_ERROR(qps_->Acquire(call));
     const auto start = std::chrono::steady_clock::now();
     StatusOr<TopK> r = backend_->Query(q);
     metrics_->BackendRequest(r.status().code(),

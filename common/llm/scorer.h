@@ -19,6 +19,7 @@
 #include "common/llm/labeller.h"
 #include "common/llm/prompt.h"
 #include "common/llm/prompt_key_memo.h"
+#include "common/llm/rate_limiter.h"
 #include "common/llm/topk_cache.h"
 #include "common/llm/worker_pool.h"
 
@@ -29,8 +30,13 @@ struct ScorerConfig {
   std::string template_id;  // empty: the backend's default
   size_t l1_entries = 100000;
   int l1_ttl_seconds = 0;  // 0: no expiry
-  // none | sqlite:PATH | redis://HOST:PORT[/DB]; DefaultL2Spec() when unset.
+  // none | sqlite:PATH | redis://[:PASSWORD@]HOST:PORT[/DB]; DefaultL2Spec() when unset.
   std::string l2 = "";
+  // A file holding the Redis password (first line), for a spec without one.
+  std::string redis_password_file;
+  int64_t redis_ttl_seconds = 30 * 24 * 3600;
+  // Backend queries per second across the process (--llm-qps); 0 = no limit.
+  double llm_qps = 0;
   int k = 5;
   // Scenes whose prompt cache keys are remembered (PromptKeyMemo): -1 =
   // l1_entries / 8, about the scenes whose answers L1 holds; 0 = off.
@@ -163,6 +169,7 @@ class LlmScorer {
 
   ScorerConfig config_;
   std::unique_ptr<Backend> backend_;
+  std::unique_ptr<RateLimiter> qps_;
   const PromptTemplate* template_ = nullptr;
   std::string template_key_;
   std::unique_ptr<TopKCache> cache_;

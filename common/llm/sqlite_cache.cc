@@ -1,6 +1,10 @@
 // L2 on a SQLite file in WAL mode: readers do not block the writer, and the
 // file survives restarts. One connection guarded by a mutex; L2 is only
-// consulted on L1 misses, so it is not the hot path.
+// consulted on L1 misses, so it is not the hot path. A file locked by
+// another process must not stall every call: a statement waits at most
+// kBusyMs for the lock and a call at most kLockWaitMs for the connection,
+// then the lookup fails (the cache's circuit breaker then skips L2 for a
+// while and the backend answers).
 #include <sqlite3.h>
 
 #include <chrono>
@@ -15,6 +19,8 @@ namespace grace::llm {
 namespace {
 
 constexpr int kSchemaVersion = 1;
+constexpr int kBusyMs = 50;
+constexpr auto kLockWait = std::chrono::milliseconds(100);
 
 class SqliteCache final : public L2Cache {
  public:
@@ -63,6 +69,8 @@ class SqliteCache final : public L2Cache {
                            -1, &put_, nullptr) != SQLITE_OK) {
       return Problem("cannot prepare statements on");
     }
+    // Opening may wait for a lock (5 s above); serving may not.
+    sqlite3_busy_timeout(db_, kBusyMs);
     return Status::Ok();
   }
 
@@ -71,7 +79,8 @@ class SqliteCache final : public L2Cache {
 
   StatusOr<std::optional<TopK>> Get(const CacheKey& key) override {
     const std::string hex = key.Hex();
-    std::lock_guard lock(mu_);
+    std::unique_lock lock(mu_, kLockWait);
+    if (!lock.owns_lock()) return Busy();
     sqlite3_reset(get_);
     sqlite3_bind_text(get_, 1, hex.data(), static_cast<int>(hex.size()), SQLITE_TRANSIENT);
     const int rc = sqlite3_step(get_);
@@ -88,7 +97,8 @@ class SqliteCache final : public L2Cache {
   Status Put(const CacheKey& key, const CacheRecord& r) override {
     const std::string hex = key.Hex();
     const std::string topk = SerializeTopK(r.topk);
-    std::lock_guard lock(mu_);
+    std::unique_lock lock(mu_, kLockWait);
+    if (!lock.owns_lock()) return Busy();
     sqlite3_reset(put_);
     sqlite3_bind_text(put_, 1, hex.data(), static_cast<int>(hex.size()), SQLITE_TRANSIENT);
     sqlite3_bind_text(put_, 2, r.model_id.data(), static_cast<int>(r.model_id.size()), SQLITE_TRANSIENT);
@@ -147,6 +157,10 @@ class SqliteCache final : public L2Cache {
   }
 
  private:
+  Status Busy() const {
+    return Unavailable("L2 cache " + path_ + ": busy (another call has held it for " +
+                       std::to_string(kLockWait.count()) + " ms; is the file locked by another process?)");
+  }
   Status Problem(std::string_view what) {
     return FailedPrecondition("L2 cache: " + std::string(what) + " " + path_ + ": " +
                               (db_ ? sqlite3_errmsg(db_) : "out of memory") +
@@ -167,7 +181,7 @@ class SqliteCache final : public L2Cache {
   sqlite3* db_ = nullptr;
   sqlite3_stmt* get_ = nullptr;
   sqlite3_stmt* put_ = nullptr;
-  std::mutex mu_;
+  std::timed_mutex mu_;
 };
 
 }  // namespace

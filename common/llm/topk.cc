@@ -69,6 +69,16 @@ TopK TopKFromProbabilities(const std::vector<double>& probabilities) {
   return t;
 }
 
+Status CheckProbabilities(const TopK& topk, std::string_view where) {
+  for (const auto& t : topk.tokens) {
+    if (std::isnan(t.logprob) || t.logprob > kMaxLogprob) {
+      return FailedPrecondition(std::string(where) + ": token '" + t.token + "' has logprob " +
+                                std::to_string(t.logprob) + ", which is not the log of a probability");
+    }
+  }
+  return Status::Ok();
+}
+
 std::string SerializeTopK(const TopK& topk) {
   nlohmann::json tokens = nlohmann::json::array();
   for (const auto& t : topk.tokens) {
@@ -93,6 +103,7 @@ StatusOr<TopK> ParseTopK(std::string_view json, std::string_view where) {
     t.tokens.push_back({e[0].get<std::string>(), e[1].get<double>()});
   }
   if (j.contains("answer") && j["answer"].is_string()) t.answer = j["answer"].get<std::string>();
+  if (Status s = CheckProbabilities(t, where); !s.ok()) return DataLoss(s.message());
   return t;
 }
 

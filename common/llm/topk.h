@@ -56,6 +56,13 @@ StatusOr<LetterDistribution> ReadLetters(const TopK& topk, int count);
 // From plain probabilities (replay files, sim): tokens "A".."E" with log(p).
 TopK TopKFromProbabilities(const std::vector<double>& probabilities);
 
+// OK when every logprob can be a probability's log: not NaN and not above
+// kMaxLogprob (exp(710) overflows a double; a positive log-probability is
+// more than certainty). Otherwise FAILED_PRECONDITION naming `where`, the
+// token and the value: such an answer is refused, never cached.
+inline constexpr double kMaxLogprob = 1e-3;  // rounding above 0 is tolerated
+Status CheckProbabilities(const TopK& topk, std::string_view where);
+
 // JSON forms for the L2 tiers and export: [["A",-0.1],[" B",-2.3]] plus the
 // answer. Parsing errors are DATA_LOSS naming `where`.
 std::string SerializeTopK(const TopK& topk);

@@ -1,7 +1,9 @@
 #include "common/llm/topk_cache.h"
 
 #include <chrono>
+#include <exception>
 #include <optional>
+#include <string>
 
 #include <spdlog/spdlog.h>
 
@@ -34,6 +36,16 @@ TopKCache::TopKCache(size_t l1_entries, std::chrono::milliseconds l1_ttl, std::u
     const bool redis = l2_->kind() == "redis";
     l2_tier_ = redis ? AnswerTier::kL2Redis : AnswerTier::kL2Sqlite;
     l2_metric_tier_ = redis ? Tier::kRedis : Tier::kSqlite;
+    // One log line and one metric change per transition, never per lookup.
+    breaker_.set_on_change([this](bool open) {
+      metrics_->L2Circuit(l2_metric_tier_, open);
+      if (open) {
+        spdlog::warn("top-k cache: L2 {} ({}) failed; skipping it and asking the backend until a probe succeeds",
+                     l2_->kind(), l2_->location());
+      } else {
+        spdlog::info("top-k cache: L2 {} ({}) answers again", l2_->kind(), l2_->location());
+      }
+    });
   }
 }
 
@@ -83,7 +95,18 @@ StatusOr<CachedAnswer> TopKCache::GetOrCompute(const CacheSubject& subject, cons
       if (flight.leader_gave_up) continue;
       return flight.answer;
     }
-    StatusOr<CachedAnswer> result = Lead(subject, key, compute);
+    // Whatever Lead does, the flight is erased and its waiters answered: an
+    // exception escaping here would leave them a broken promise and the key
+    // joined forever by every later caller.
+    StatusOr<CachedAnswer> result = [&]() -> StatusOr<CachedAnswer> {
+      try {
+        return Lead(subject, key, compute);
+      } catch (const std::exception& e) {
+        return Internal(std::string("top-k lookup failed with an exception: ") + e.what());
+      } catch (...) {
+        return Internal("top-k lookup failed with an unknown exception");
+      }
+    }();
     {
       // Erased before the waiters wake, so that one asking again does not
       // find this flight. A new caller finds the answer in L1 (Lead put it
@@ -116,30 +139,40 @@ StatusOr<CachedAnswer> TopKCache::Lead(const CacheSubject& subject, const CacheK
     hits_l1_.fetch_add(1, std::memory_order_relaxed);
     return CachedAnswer{std::move(v), AnswerTier::kL1};
   }
-  if (l2_) {
+  const bool use_l2 = l2_ && breaker_.Allow();
+  if (use_l2) {
     auto got = l2_->Get(key);
     if (!got.ok()) {
       metrics_->Lookup(l2_metric_tier_, LookupResult::kError);
-      spdlog::warn("top-k cache: {} read failed, asking the backend: {}", l2_->kind(), got.status().ToString());
+      spdlog::debug("top-k cache: {} read failed, asking the backend: {}", l2_->kind(), got.status().ToString());
+      breaker_.Failure();
     } else if (got->has_value()) {
+      breaker_.Success();
       metrics_->Lookup(l2_metric_tier_, LookupResult::kHit);
       hits_l2_.fetch_add(1, std::memory_order_relaxed);
       auto value = std::make_shared<const TopK>(std::move(**got));
       l1_.Put(key, value);
       return CachedAnswer{std::move(value), l2_tier_};
     } else {
+      breaker_.Success();
       metrics_->Lookup(l2_metric_tier_, LookupResult::kMiss);
     }
   }
   misses_.fetch_add(1, std::memory_order_relaxed);
   GRACE_ASSIGN_OR_RETURN(TopK computed, compute());  // a failure is never cached
+  GRACE_RETURN_IF_ERROR(CheckProbabilities(computed, "backend answer"));  // nor a non-probability
   auto value = std::make_shared<const TopK>(std::move(computed));
   l1_.Put(key, value);
-  if (l2_) {
+  if (l2_ && breaker_.Allow()) {
     CacheRecord record{std::string(subject.model_id), std::string(subject.template_key), subject.k,
                        std::string(subject.prompt), *value, NowUnixMs()};
     Status put = l2_->Put(key, record);
-    if (!put.ok()) spdlog::warn("top-k cache: {} write failed: {}", l2_->kind(), put.ToString());
+    if (put.ok()) {
+      breaker_.Success();
+    } else {
+      spdlog::debug("top-k cache: {} write failed: {}", l2_->kind(), put.ToString());
+      breaker_.Failure();
+    }
   }
   return CachedAnswer{std::move(value), AnswerTier::kBackend};
 }

@@ -1,7 +1,9 @@
 // The tiered top-k cache: L1 (in-process LRU) in front of an optional L2
 // (SQLite or Redis), with single flight: concurrent misses on one key make
 // exactly one backend call and share its answer. Failed answers are never
-// stored. A waiter waits at most until its own call's deadline; when the
+// stored. An L2 that fails is skipped for a while (a circuit breaker), so a
+// dead Redis costs no connect timeout per miss. A waiter waits at most until
+// its own call's deadline; when the
 // call that asked gave up (its deadline passed or it was cancelled), the
 // waiters still in time ask again instead of sharing that failure.
 #pragma once
@@ -17,6 +19,7 @@
 #include "common/core/status.h"
 #include "common/llm/cache_key.h"
 #include "common/llm/call_context.h"
+#include "common/llm/circuit_breaker.h"
 #include "common/llm/l1_cache.h"
 #include "common/llm/l2_cache.h"
 #include "common/llm/metrics.h"
@@ -77,6 +80,8 @@ class TopKCache {
 
   CacheCounters Counters();
   L2Cache* l2() { return l2_.get(); }
+  // Whether L2 is being skipped after failures (circuit_breaker.h).
+  bool l2_circuit_open() const { return breaker_.open(); }
 
  private:
   struct FlightResult {
@@ -94,6 +99,7 @@ class TopKCache {
   std::shared_ptr<LlmMetrics> metrics_;
   AnswerTier l2_tier_ = AnswerTier::kUnspecified;
   Tier l2_metric_tier_ = Tier::kSqlite;
+  CircuitBreaker breaker_;
   std::mutex flights_mu_;
   std::unordered_map<CacheKey, Flight, CacheKeyHash> flights_;
   std::atomic<int64_t> hits_l1_{0}, hits_l2_{0}, misses_{0}, coalesced_{0};

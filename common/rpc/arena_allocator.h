@@ -5,6 +5,10 @@
 // string and repeated field.
 #pragma once
 
+#include <malloc.h>
+
+#include <cstddef>
+
 #include <google/protobuf/arena.h>
 #include <grpcpp/support/message_allocator.h>
 
@@ -22,7 +26,15 @@ class ArenaMessageAllocator final : public grpc::MessageAllocator<Req, Resp> {
       this->set_request(google::protobuf::Arena::CreateMessage<Req>(&arena_));
       this->set_response(google::protobuf::Arena::CreateMessage<Resp>(&arena_));
     }
-    void Release() override { delete this; }
+    // After a call whose messages took more than this, the freed memory is
+    // handed back to the system: glibc would otherwise keep it for reuse,
+    // and the resident size would stay at the peak of the largest call.
+    static constexpr size_t kTrimAfterBytes = size_t{8} << 20;
+    void Release() override {
+      const bool big = arena_.SpaceAllocated() > kTrimAfterBytes;
+      delete this;
+      if (big) malloc_trim(0);
+    }
 
    private:
     google::protobuf::Arena arena_;

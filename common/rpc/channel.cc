@@ -65,9 +65,13 @@ StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(std::string_view targets, s
   GRACE_ASSIGN_OR_RETURN(const std::string target, ResolveTarget(targets));
   // round_robin spreads calls over every address the resolver returns (all
   // pods of a headless Service); UNAVAILABLE (a replica going away) is
-  // retried on another one.
+  // retried on another one. retryThrottling is the retry budget: every
+  // failure takes a token, every success gives back 0.1, and retries stop
+  // while fewer than 5 of 10 are left, so when a backend is down for good
+  // each call costs one attempt instead of five (README, Reliability).
   std::ostringstream config;
-  config << R"({"loadBalancingConfig":[{"round_robin":{}}],"methodConfig":[{"name":[{"service":")" << service
+  config << R"({"loadBalancingConfig":[{"round_robin":{}}],"retryThrottling":{"maxTokens":10,"tokenRatio":0.1},)"
+         << R"("methodConfig":[{"name":[{"service":")" << service
          << R"("}],"retryPolicy":{"maxAttempts":5,"initialBackoff":"0.02s","maxBackoff":"0.5s",)"
          << R"("backoffMultiplier":2,"retryableStatusCodes":["UNAVAILABLE"]}}]})";
   grpc::ChannelArguments args;

@@ -24,7 +24,7 @@ struct ModelServiceSpec {
 };
 
 // Service must have Service(const std::string& model_path, Metrics*), Status Load(),
-// and be a grpc::Service.
+// SetLimits(CallLimits), and be a grpc::Service.
 template <typename Service>
 int RunModelService(int argc, char** argv, const ModelServiceSpec& spec) {
   BlockServerSignals();
@@ -38,6 +38,7 @@ int RunModelService(int argc, char** argv, const ModelServiceSpec& spec) {
 
   Server server(spec.service, options);
   Service service(model, &server.metrics());
+  service.SetLimits(server.call_limits());
   server.AddService(&service);
   if (auto s = server.Start(); !s.ok()) {
     spdlog::critical("{}", s.message());

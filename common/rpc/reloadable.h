@@ -6,6 +6,7 @@
 #pragma once
 
 #include <chrono>
+#include <exception>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -50,7 +51,16 @@ class Reloadable {
   // (if any) stays.
   Status Load() {
     std::lock_guard<std::mutex> reload_lock(reload_mu_);  // one reload at a time
-    StatusOr<std::unique_ptr<Model>> model = loader_(path_);
+    // A loader must return a Status; this backstop keeps any exception it
+    // lets through (a parser's type_error, bad_alloc) from killing a serving
+    // process on SIGHUP.
+    StatusOr<std::unique_ptr<Model>> model = [&]() -> StatusOr<std::unique_ptr<Model>> {
+      try {
+        return loader_(path_);
+      } catch (const std::exception& e) {
+        return DataLoss(std::string("loading failed with an exception: ") + e.what());
+      }
+    }();
     if (!model.ok()) {
       if (error_ != nullptr) error_->Increment();
       const Status s = model.status().WithContext("loading --model " + path_);

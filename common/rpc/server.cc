@@ -99,6 +99,7 @@ void AddServerFlags(CLI::App& app, ServerOptions& o, int default_port, int defau
       ->envname("GRACE_SHUTDOWN_GRACE_MS")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  AddLimitFlags(app, o.limits);
 }
 
 void BlockServerSignals() {
@@ -114,7 +115,8 @@ void SetupLogging(const std::string& service, const std::string& level) {
 }
 
 Server::Server(std::string service, ServerOptions options)
-    : service_(std::move(service)), options_(std::move(options)), metrics_(std::make_unique<Metrics>(service_)) {}
+    : service_(std::move(service)), options_(std::move(options)), metrics_(std::make_unique<Metrics>(service_)),
+      inflight_(options_.limits.max_inflight) {}
 
 Server::~Server() {
   if (server_) {
@@ -137,7 +139,7 @@ Status Server::Start() {
   // gRPC enables SO_REUSEPORT by default: a second process on the same port
   // would then share traffic silently instead of failing to start.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
-  builder.SetMaxReceiveMessageSize(64 * 1024 * 1024);
+  ApplyLimits(builder, options_.limits);
   for (grpc::Service* s : services_) builder.RegisterService(s);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
   interceptors.push_back(std::make_unique<RpcMetricsFactory>(metrics_.get()));

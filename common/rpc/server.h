@@ -15,6 +15,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include "common/core/status.h"
+#include "common/rpc/limits.h"
 #include "common/rpc/metrics.h"
 
 namespace grace::rpc {
@@ -25,10 +26,12 @@ struct ServerOptions {
   std::string port_file;       // if set, {"grpc":P,"metrics":Q} is written here once bound
   std::string log_level = "info";
   int shutdown_grace_ms = 10000;  // in-flight calls get this long to finish
+  ServerLimits limits;            // common/rpc/limits.h
 };
 
-// Adds --listen, --metrics-listen, --port-file, --log-level, --shutdown-grace-ms,
-// each with a GRACE_<FLAG> environment fallback.
+// Adds --listen, --metrics-listen, --port-file, --log-level, --shutdown-grace-ms
+// and the limit flags (AddLimitFlags), each with a GRACE_<FLAG> environment
+// fallback.
 void AddServerFlags(CLI::App& app, ServerOptions& options, int default_port, int default_metrics_port);
 
 // Blocks SIGTERM, SIGINT and SIGHUP in the calling thread and every thread it
@@ -45,6 +48,10 @@ class Server {
   ~Server();
 
   Metrics& metrics() { return *metrics_; }
+  const ServerLimits& limits() const { return options_.limits; }
+  // --max-inflight, for the adapters to take a token per call.
+  InflightLimiter& inflight() { return inflight_; }
+  CallLimits call_limits() { return {&inflight_, options_.limits.max_batch_items}; }
   // Services must outlive the server.
   void AddService(grpc::Service* service);
   // Called on SIGHUP from the signal thread (reload a model without
@@ -69,6 +76,7 @@ class Server {
   std::string service_;
   ServerOptions options_;
   std::unique_ptr<Metrics> metrics_;
+  InflightLimiter inflight_;
   std::vector<grpc::Service*> services_;
   std::unique_ptr<grpc::Server> server_;
   std::function<void()> reload_;

@@ -142,6 +142,11 @@ grpc::ServerUnaryReactor* AutoencoderService::Correct(grpc::CallbackServerContex
                                                       const grace::v1::CorrectRequest* request,
                                                       grace::v1::CorrectResponse* response) {
   auto* reactor = context->DefaultReactor();
+  rpc::InflightLimiter::Token token;  // held until Finish
+  if (grpc::Status admit = limits_.Admit(request->items_size(), "items", &token); !admit.ok()) {
+    reactor->Finish(admit);
+    return reactor;
+  }
   const auto loaded = model_.current();
   reactor->Finish(loaded ? rpc::ToGrpc(CorrectBatch(*loaded->model, *request, response)) : NotLoaded());
   return reactor;
@@ -151,6 +156,11 @@ grpc::ServerUnaryReactor* AutoencoderService::Explain(grpc::CallbackServerContex
                                                       const grace::v1::ExplainRequest* request,
                                                       grace::v1::ExplainResponse* response) {
   auto* reactor = context->DefaultReactor();
+  rpc::InflightLimiter::Token token;  // held until Finish
+  if (grpc::Status admit = limits_.Admit(request->items_size(), "items", &token); !admit.ok()) {
+    reactor->Finish(admit);
+    return reactor;
+  }
   const auto loaded = model_.current();
   reactor->Finish(loaded ? rpc::ToGrpc(ExplainBatch(*loaded->model, *request, response)) : NotLoaded());
   return reactor;

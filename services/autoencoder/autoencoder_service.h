@@ -15,6 +15,7 @@
 #include "common/core/status.h"
 #include "common/ml/nn/grace_model.h"
 #include "common/rpc/metrics.h"
+#include "common/rpc/limits.h"
 #include "common/rpc/reloadable.h"
 #include "grace/v1/autoencoder.grpc.pb.h"
 
@@ -36,6 +37,8 @@ class AutoencoderService final : public grace::v1::AutoencoderService::CallbackS
   // First load and SIGHUP reload: the artifact at the --model path. A failed
   // reload keeps the current model.
   Status Load() { return model_.Load(); }
+  // --max-batch-items and --max-inflight for Correct and Explain.
+  void SetLimits(rpc::CallLimits limits) { limits_ = limits; }
   std::shared_ptr<const rpc::Reloadable<ml::GraceModel>::Loaded> current() const { return model_.current(); }
 
   grpc::ServerUnaryReactor* Correct(grpc::CallbackServerContext* context, const grace::v1::CorrectRequest* request,
@@ -48,6 +51,7 @@ class AutoencoderService final : public grace::v1::AutoencoderService::CallbackS
 
  private:
   rpc::Reloadable<ml::GraceModel> model_;
+  rpc::CallLimits limits_;
 };
 
 }  // namespace grace::services::autoencoder

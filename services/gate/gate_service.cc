@@ -44,6 +44,12 @@ Status ClassifyScenes(const ml::GatePredictor& model, const grace::v1::ClassifyR
   const double threshold = model.threshold();
   response->mutable_results()->Reserve(n);
   for (int i = 0; i < n; ++i) {
+    // NaN compares false with the threshold and would read as CERTAIN: a
+    // model that cannot give a probability fails the call instead.
+    if (!(p[i] >= 0.0 && p[i] <= 1.0)) {
+      return Internal("gate model " + model.model_id() + " gave p_uncertain " + std::to_string(p[i]) + " for scenes[" +
+                      std::to_string(i) + "] (not a probability)");
+    }
     auto* result = response->add_results();
     result->set_scene_id(request.scenes(i).scene_id());
     result->set_p_uncertain(p[i]);
@@ -62,6 +68,11 @@ grpc::ServerUnaryReactor* GateService::Classify(grpc::CallbackServerContext* con
                                                 const grace::v1::ClassifyRequest* request,
                                                 grace::v1::ClassifyResponse* response) {
   auto* reactor = context->DefaultReactor();
+  rpc::InflightLimiter::Token token;  // held until Finish
+  if (grpc::Status admit = limits_.Admit(request->scenes_size(), "scenes", &token); !admit.ok()) {
+    reactor->Finish(admit);
+    return reactor;
+  }
   const auto loaded = model_.current();
   reactor->Finish(loaded ? rpc::ToGrpc(ClassifyScenes(*loaded->model, *request, response)) : NotLoaded());
   return reactor;

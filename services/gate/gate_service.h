@@ -13,6 +13,7 @@
 #include "common/core/status.h"
 #include "common/ml/gate/gate_artifact.h"
 #include "common/rpc/arena_allocator.h"
+#include "common/rpc/limits.h"
 #include "common/rpc/metrics.h"
 #include "common/rpc/reloadable.h"
 #include "grace/v1/gate.grpc.pb.h"
@@ -33,6 +34,8 @@ class GateService final : public grace::v1::GateService::CallbackService {
   // First load and SIGHUP reload of the --model path; a failed reload keeps
   // the current model.
   Status Load() { return model_.Load(); }
+  // --max-batch-items and --max-inflight for Classify.
+  void SetLimits(rpc::CallLimits limits) { limits_ = limits; }
   std::shared_ptr<const rpc::Reloadable<ml::GatePredictor>::Loaded> current() const { return model_.current(); }
 
   grpc::ServerUnaryReactor* Classify(grpc::CallbackServerContext* context, const grace::v1::ClassifyRequest* request,
@@ -43,6 +46,7 @@ class GateService final : public grace::v1::GateService::CallbackService {
 
  private:
   rpc::Reloadable<ml::GatePredictor> model_;
+  rpc::CallLimits limits_;
   rpc::ArenaMessageAllocator<grace::v1::ClassifyRequest, grace::v1::ClassifyResponse> classify_messages_;
 };
 

@@ -39,8 +39,15 @@ void AddLlmFlags(CLI::App& app, grace::llm::ScorerConfig& c, LlmServiceOptions& 
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   c.l2 = grace::llm::DefaultL2Spec();
-  app.add_option("--cache-l2", c.l2, "none | sqlite:PATH | redis://HOST:PORT[/DB]")
+  app.add_option("--cache-l2", c.l2, "none | sqlite:PATH | redis://[:PASSWORD@]HOST:PORT[/DB]")
       ->envname("GRACE_CACHE_L2")
+      ->capture_default_str();
+  app.add_option("--redis-password-file", c.redis_password_file,
+                 "File whose first line is the Redis password (for a --cache-l2 redis:// without one)")
+      ->envname("GRACE_REDIS_PASSWORD_FILE");
+  app.add_option("--cache-l2-ttl", c.redis_ttl_seconds, "Lifetime of a Redis L2 entry in seconds (0 = none)")
+      ->envname("GRACE_CACHE_L2_TTL")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--backend-timeout-ms", b.http.total_timeout_ms, "Per-attempt HTTP timeout")
       ->envname("GRACE_BACKEND_TIMEOUT_MS")
@@ -53,6 +60,17 @@ void AddLlmFlags(CLI::App& app, grace::llm::ScorerConfig& c, LlmServiceOptions& 
   app.add_option("--backend-max-concurrency", b.http.max_concurrency, "Backend requests in flight at most")
       ->envname("GRACE_BACKEND_MAX_CONCURRENCY")
       ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--llm-qps", c.llm_qps,
+                 "Backend queries per second across this process (0 = no limit); a query that cannot get a slot "
+                 "before its deadline is RESOURCE_EXHAUSTED")
+      ->envname("GRACE_LLM_QPS")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--backend-max-response-bytes", b.http.max_response_bytes,
+                 "Largest backend HTTP answer body read; a longer one fails the call (FAILED_PRECONDITION)")
+      ->envname("GRACE_BACKEND_MAX_RESPONSE_BYTES")
+      ->check(CLI::Range(int64_t{1024}, int64_t{1} << 30))
       ->capture_default_str();
   app.add_option("--backend-retries", b.http.max_retries, "Retries on 429, 5xx and timeouts (exponential backoff, jitter)")
       ->envname("GRACE_BACKEND_RETRIES")

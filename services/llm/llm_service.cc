@@ -115,6 +115,8 @@ class PooledCall : public grpc::ServerUnaryReactor {
 
   void OnCancel() override { cancelled_->store(true); }
   void OnDone() override { delete this; }
+  // The call's --max-inflight slot, released with the call.
+  void Hold(rpc::InflightLimiter::Token token) { token_ = std::move(token); }
 
  protected:
   virtual Status Run(const CallContext& call) = 0;
@@ -138,6 +140,7 @@ class PooledCall : public grpc::ServerUnaryReactor {
   LlmService* service_;
   std::shared_ptr<std::atomic<bool>> cancelled_;
   const CallContext call_;
+  rpc::InflightLimiter::Token token_;
 };
 
 namespace {
@@ -202,6 +205,10 @@ LlmService::LlmService(grace::llm::LlmScorer* scorer, LlmServiceOptions options,
 grpc::ServerUnaryReactor* LlmService::Score(grpc::CallbackServerContext* context,
                                             const grace::v1::ScoreRequest* request,
                                             grace::v1::ScoreResponse* response) {
+  rpc::InflightLimiter::Token token;
+  if (grpc::Status admit = limits_.Admit(request->scenes_size(), "scenes", &token); !admit.ok()) {
+    return FinishNow(context, admit);
+  }
   auto query = ReadScoreRequest(*request);
   if (!query.ok()) return FinishNow(context, rpc::ToGrpc(query.status()));
   auto score = scorer_->StartScore(query->scenes, query->actions, {.top_k = !request->omit_top_k()});
@@ -211,6 +218,7 @@ grpc::ServerUnaryReactor* LlmService::Score(grpc::CallbackServerContext* context
     return FinishNow(context, grpc::Status::OK);
   }
   auto* call = new PooledScore(this, context, std::move(*query), std::move(*score), response);
+  call->Hold(std::move(token));
   call->Start();
   return call;
 }
@@ -225,8 +233,11 @@ grpc::ServerUnaryReactor* LlmService::LabelExplanation(grpc::CallbackServerConte
     WriteLabels(labels, request->text(), simulated, response);
     return Status::Ok();
   };
+  rpc::InflightLimiter::Token token;
+  if (grpc::Status admit = limits_.Admit(1, "text", &token); !admit.ok()) return FinishNow(context, admit);
   if (scorer_->labels_locally()) return FinishNow(context, rpc::ToGrpc(label(CallContext(), nullptr)));
   auto* call = new PooledFunction(this, context, [this, label](const CallContext& c) { return label(c, &pool_); });
+  call->Hold(std::move(token));
   call->Start();
   return call;
 }

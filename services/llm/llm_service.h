@@ -25,6 +25,7 @@
 #include "common/llm/scorer.h"
 #include "common/llm/worker_pool.h"
 #include "common/rpc/arena_allocator.h"
+#include "common/rpc/limits.h"
 #include "grace/v1/llm.grpc.pb.h"
 
 namespace grace::services::llm {
@@ -54,6 +55,9 @@ class LlmService final : public grace::v1::LlmService::CallbackService {
                                           grace::v1::CacheStats* response) override;
 
   const grace::llm::WorkerPool& pool() const { return pool_; }
+  // --max-batch-items for Score and --max-inflight for Score and
+  // LabelExplanation.
+  void SetLimits(rpc::CallLimits limits) { limits_ = limits; }
 
  private:
   friend class PooledCall;
@@ -69,6 +73,7 @@ class LlmService final : public grace::v1::LlmService::CallbackService {
   const LlmServiceOptions options_;
   std::shared_ptr<prometheus::Registry> registry_;
   PoolMetrics metrics_;
+  rpc::CallLimits limits_;
   rpc::ArenaMessageAllocator<grace::v1::ScoreRequest, grace::v1::ScoreResponse> score_messages_;
   // Last member: destroyed (its threads joined) first.
   grace::llm::WorkerPool pool_;

@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   grace::services::llm::LlmService service(scorer->get(), service_options, server.metrics().registry());
   spdlog::info("worker pool: {} threads (--worker-threads), up to {} calls queued (--max-queued-calls)",
                service.pool().threads(), service_options.max_queued_calls);
+  service.SetLimits(server.call_limits());
   server.AddService(&service);
   if (auto s = server.Start(); !s.ok()) {
     spdlog::critical("{}", s.message());

@@ -13,9 +13,31 @@ void AssessItem::Reset() {
   explanation.Clear();
 }
 
-Status PrepareItem(AssessItem* item) {
+namespace {
+
+// Code points of UTF-8 text (protobuf has checked it is UTF-8): every byte
+// that does not continue a sequence starts one.
+size_t CodePoints(std::string_view text) {
+  size_t n = 0;
+  for (unsigned char c : text) n += (c & 0xC0) != 0x80;
+  return n;
+}
+
+}  // namespace
+
+Status PrepareItem(AssessItem* item, const ItemLimits& limits) {
   const grace::v1::AssessRequest& request = *item->request;
   if (!request.has_scene()) return InvalidArgument("scene is missing");
+  if (request.scene().scene_id().size() > limits.max_scene_id_bytes) {
+    return InvalidArgument("scene.scene_id is " + std::to_string(request.scene().scene_id().size()) +
+                           " bytes; at most " + std::to_string(limits.max_scene_id_bytes) +
+                           " (--max-scene-id-bytes, GRACE_MAX_SCENE_ID_BYTES)");
+  }
+  if (const size_t chars = CodePoints(request.explanation().text()); chars > limits.max_explanation_chars) {
+    return InvalidArgument("explanation.text is " + std::to_string(chars) + " characters; at most " +
+                           std::to_string(limits.max_explanation_chars) +
+                           " (--max-explanation-chars, GRACE_MAX_EXPLANATION_CHARS)");
+  }
   GRACE_ASSIGN_OR_RETURN(item->scene, api::SceneFromProto(request.scene(), "scene"));
   item->llm_scores = core::SlotScores::For(item->scene);
   if (request.actions_size() == 0) {

@@ -15,6 +15,13 @@
 
 namespace grace::services::orchestrator {
 
+// What one request may carry, checked before any backend call (a 10 MB
+// scene id was copied into every downstream call before).
+struct ItemLimits {
+  size_t max_scene_id_bytes = 256;
+  size_t max_explanation_chars = 4000;  // Unicode code points of explanation.text
+};
+
 // request must outlive the item; the answer is written to *response (on
 // failure: status set, and response->error once the group is done).
 struct AssessItem {
@@ -40,10 +47,10 @@ struct AssessItem {
   bool has_explanation() const { return has_labels() || has_text_only(); }
 };
 
-// Validates one request (scene, actions, explanation labels) into item; the
-// messages name the field ("scene.features[3]", "actions[1]",
-// "explanation.labels[0].value").
-Status PrepareItem(AssessItem* item);
+// Validates one request (scene, actions, explanation labels, the limits)
+// into item; the messages name the field ("scene.features[3]", "actions[1]",
+// "explanation.labels[0].value", "scene.scene_id") and, for a limit, its flag.
+Status PrepareItem(AssessItem* item, const ItemLimits& limits = {});
 
 // The text asking a person to explain, on ROUTE_UNCERTAIN_NEEDS_EXPLANATION.
 std::string ExplanationRequestText(const core::Scene& scene);

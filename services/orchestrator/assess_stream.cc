@@ -4,8 +4,9 @@
 
 namespace grace::services::orchestrator {
 
-AssessStreamReactor::AssessStreamReactor(Assessor* assessor, grpc::CallbackServerContext* context)
-    : assessor_(assessor), context_(context) {
+AssessStreamReactor::AssessStreamReactor(Assessor* assessor, grpc::CallbackServerContext* context,
+                                         std::shared_ptr<void> token)
+    : assessor_(assessor), client_deadline_(context->deadline()), token_(std::move(token)) {
   reading_ = std::make_unique<Entry>();
   StartRead(&reading_->request);
 }
@@ -13,21 +14,28 @@ AssessStreamReactor::AssessStreamReactor(Assessor* assessor, grpc::CallbackServe
 void AssessStreamReactor::OnReadDone(bool ok) {
   if (!ok) {
     bool finish;
+    grpc::Status final_status;
     {
       std::lock_guard<std::mutex> lock(mu_);
       reads_done_ = true;
       finish = ShouldFinishLocked();
+      if (finish) final_status = FinalStatus();
     }
-    if (finish) Finish(FinalStatus());
+    if (finish) Finish(final_status);
     return;
   }
   Entry* entry = reading_.get();
   bool read_more;
   {
     std::lock_guard<std::mutex> lock(mu_);
+    // After Finish no further read may start, and nothing read now could be
+    // written: drop it.
+    if (finished_ || broken_) return;
+    entry->bytes = static_cast<int64_t>(entry->request.ByteSizeLong());
     entries_[next_seq_++] = std::move(reading_);
     ++in_flight_;
-    read_more = in_flight_ < std::max(1, assessor_->options().stream_window);
+    bytes_in_flight_ += entry->bytes;
+    read_more = WindowOpenLocked();
     if (read_more) {
       reading_ = std::make_unique<Entry>();
     } else {
@@ -41,7 +49,7 @@ void AssessStreamReactor::OnReadDone(bool ok) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     waiting_.push_back(entry);
-    if (groups_in_flight_ < kGroupsInFlight) {
+    if (!broken_ && !finished_ && groups_in_flight_ < kGroupsInFlight) {
       ++groups_in_flight_;
       group.swap(waiting_);
     }
@@ -53,24 +61,27 @@ void AssessStreamReactor::OnWriteDone(bool ok) {
   Entry* write = nullptr;
   bool resume = false;
   bool finish = false;
+  grpc::Status final_status;
   {
     std::lock_guard<std::mutex> lock(mu_);
+    if (auto it = entries_.find(next_write_); it != entries_.end()) bytes_in_flight_ -= it->second->bytes;
     entries_.erase(next_write_);
     ++next_write_;
     writing_ = false;
     --in_flight_;
     if (!ok) broken_ = true;
     write = NextWriteLocked();
-    if (paused_ && !reads_done_ && !broken_ && in_flight_ < std::max(1, assessor_->options().stream_window)) {
+    if (paused_ && !reads_done_ && !broken_ && WindowOpenLocked()) {
       paused_ = false;
       resume = true;
       reading_ = std::make_unique<Entry>();
     }
     finish = ShouldFinishLocked();
+    if (finish) final_status = FinalStatus();
   }
   if (resume) StartRead(&reading_->request);
   if (write != nullptr) StartWrite(&write->response);
-  if (finish) Finish(FinalStatus());
+  if (finish) Finish(final_status);
 }
 
 void AssessStreamReactor::StartGroup(std::vector<Entry*> group) {
@@ -78,7 +89,9 @@ void AssessStreamReactor::StartGroup(std::vector<Entry*> group) {
   items.reserve(group.size());
   for (Entry* e : group) items.push_back(&e->item);
   refs_.fetch_add(1, std::memory_order_relaxed);
-  assessor_->Run(std::move(items), assessor_->DeadlineFor(*context_),
+  // Not the context: a group started from OnAssessed may run after Finish
+  // and OnDone, when gRPC has freed it.
+  assessor_->Run(std::move(items), DeadlineFor(client_deadline_, assessor_->options().backend_timeout),
                  [this, group = std::move(group)] { OnAssessed(group); });
 }
 
@@ -89,7 +102,10 @@ void AssessStreamReactor::OnAssessed(const std::vector<Entry*>& group) {
     std::lock_guard<std::mutex> lock(mu_);
     for (Entry* e : group) e->assessed = true;
     write = NextWriteLocked();
-    if (waiting_.empty()) {
+    // A broken or finished stream writes nothing more: what waits is dropped
+    // rather than sent to the backends.
+    if (waiting_.empty() || broken_ || finished_) {
+      waiting_.clear();
       --groups_in_flight_;
     } else {
       next.swap(waiting_);
@@ -98,6 +114,13 @@ void AssessStreamReactor::OnAssessed(const std::vector<Entry*>& group) {
   if (write != nullptr) StartWrite(&write->response);
   if (!next.empty()) StartGroup(std::move(next));
   Unref();
+}
+
+// Requests and bytes both: a window of 64 requests of 4 MiB each would
+// otherwise hold 256 MiB for one stream. One request is always allowed.
+bool AssessStreamReactor::WindowOpenLocked() const {
+  const AssessOptions& o = assessor_->options();
+  return in_flight_ < std::max(1, o.stream_window) && (in_flight_ == 0 || bytes_in_flight_ < o.stream_window_bytes);
 }
 
 AssessStreamReactor::Entry* AssessStreamReactor::NextWriteLocked() {
@@ -120,6 +143,22 @@ bool AssessStreamReactor::ShouldFinishLocked() {
 grpc::Status AssessStreamReactor::FinalStatus() const {
   return broken_ ? grpc::Status(grpc::StatusCode::CANCELLED, "stream broken while writing answers")
                  : grpc::Status::OK;
+}
+
+// The client is gone: nothing more can be written, so finish now (groups
+// still at the backends keep the reactor alive through their references and
+// start nothing further).
+void AssessStreamReactor::OnCancel() {
+  bool finish;
+  grpc::Status final_status;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    broken_ = true;
+    waiting_.clear();
+    finish = ShouldFinishLocked();
+    if (finish) final_status = FinalStatus();
+  }
+  if (finish) Finish(final_status);
 }
 
 void AssessStreamReactor::Unref() {

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -25,11 +26,14 @@ namespace grace::services::orchestrator {
 class AssessStreamReactor final
     : public grpc::ServerBidiReactor<grace::v1::AssessRequest, grace::v1::AssessResponse> {
  public:
-  // Starts reading; the assessor must outlive the call.
-  AssessStreamReactor(Assessor* assessor, grpc::CallbackServerContext* context);
+  // Starts reading; the assessor must outlive the call. token (may be null)
+  // is the stream's --max-inflight slot, held until the reactor goes.
+  AssessStreamReactor(Assessor* assessor, grpc::CallbackServerContext* context,
+                      std::shared_ptr<void> token = nullptr);
 
   void OnReadDone(bool ok) override;
   void OnWriteDone(bool ok) override;
+  void OnCancel() override;
   void OnDone() override { Unref(); }
 
  private:
@@ -39,7 +43,10 @@ class AssessStreamReactor final
     grace::v1::AssessResponse response;
     AssessItem item;
     bool assessed = false;
+    int64_t bytes = 0;  // of the request, for the byte window
   };
+  // Whether another request may be read now (under mu_).
+  bool WindowOpenLocked() const;
 
   static constexpr int kGroupsInFlight = 2;
 
@@ -52,13 +59,17 @@ class AssessStreamReactor final
   void Unref();
 
   Assessor* assessor_;
-  grpc::CallbackServerContext* context_;
+  // Read once at the start: the context is freed after OnDone, while groups
+  // may still be in flight.
+  std::chrono::system_clock::time_point client_deadline_;
   std::mutex mu_;
   std::unique_ptr<Entry> reading_;
   std::map<uint64_t, std::unique_ptr<Entry>> entries_;  // by sequence number
   uint64_t next_seq_ = 0;
   uint64_t next_write_ = 0;
   int in_flight_ = 0;
+  int64_t bytes_in_flight_ = 0;
+  std::shared_ptr<void> token_;
   bool paused_ = false;
   std::vector<Entry*> waiting_;  // read, not yet sent to the backends
   int groups_in_flight_ = 0;

@@ -23,11 +23,24 @@ class ChunkedRun : public std::enable_shared_from_this<ChunkedRun> {
     if (chunks_ == 0) return done_();
     const size_t parallel =
         std::min(chunks_, static_cast<size_t>(std::max(1, assessor_->options().batch_parallelism)));
-    for (size_t i = 0; i < parallel; ++i) Next();
+    for (size_t i = 0; i < parallel; ++i) Schedule();
   }
 
  private:
-  void Next() {
+  // A chunk whose items all fail validation finishes inside AssessGroup, so
+  // starting the next chunk from its callback would nest one call per chunk
+  // (a 100,000-item batch of bad items overflowed the stack). Instead every
+  // start is a unit of work on pumping_: only the thread that finds it at
+  // zero runs the loop, and units added meanwhile (by its own inline
+  // callbacks or by other threads) are run by that loop.
+  void Schedule() {
+    if (pumping_.fetch_add(1, std::memory_order_acq_rel) > 0) return;
+    do {
+      StartChunk();
+    } while (pumping_.fetch_sub(1, std::memory_order_acq_rel) > 1);
+  }
+
+  void StartChunk() {
     const size_t chunk = next_.fetch_add(1);
     if (chunk >= chunks_) return;
     const size_t begin = chunk * chunk_size_;
@@ -40,7 +53,7 @@ class ChunkedRun : public std::enable_shared_from_this<ChunkedRun> {
         auto done = std::move(self->done_);
         done();
       } else {
-        self->Next();
+        self->Schedule();
       }
     });
   }
@@ -53,6 +66,7 @@ class ChunkedRun : public std::enable_shared_from_this<ChunkedRun> {
   size_t chunks_ = 0;
   std::atomic<size_t> next_{0};
   std::atomic<int> remaining_{0};
+  std::atomic<int> pumping_{0};
 };
 
 }  // namespace

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <vector>
 
@@ -28,8 +29,13 @@ struct AssessOptions {
   int max_batch = 512;
   // Chunks of one AssessBatch call in flight at once.
   int batch_parallelism = 4;
-  // Requests of one AssessStream in flight at once (reading pauses above).
+  // Requests of one AssessStream in flight at once (reading pauses above),
+  // and the same in bytes of requests read and not yet answered.
   int stream_window = 64;
+  int64_t stream_window_bytes = int64_t{8} << 20;
+  // Requests in one AssessBatch (more is INVALID_ARGUMENT).
+  int max_batch_items = 10000;
+  ItemLimits item_limits;
 };
 
 class Assessor {

@@ -23,6 +23,9 @@ using Deadline = std::chrono::system_clock::time_point;
 
 // The client's deadline, or now + default_timeout when it set none.
 Deadline DeadlineFor(const grpc::CallbackServerContext& context, std::chrono::milliseconds default_timeout);
+// The same from the client's deadline as read from its context (which a
+// stream's later groups must not touch: it is freed after OnDone).
+Deadline DeadlineFor(Deadline client, std::chrono::milliseconds default_timeout);
 
 // The backend methods the orchestrator calls: the messages, the backend (for
 // metrics and messages) and how to start the call on its stub.
@@ -97,8 +100,19 @@ void Invoke(Backends& backends, Deadline deadline, std::shared_ptr<BackendCall<M
   call->context.set_deadline(deadline);
   const auto begin = Clock::now();
   BackendCall<Method>* raw = call.get();
+  // Aliasing pointer: ~Backends may keep the call (and its context) alive
+  // while it cancels it.
+  auto in_flight = std::make_shared<Backends::InFlight>(
+      &backends, std::weak_ptr<grpc::ClientContext>(std::shared_ptr<grpc::ClientContext>(call, &raw->context)));
+  if (backends.shutting_down()) {
+    call->code = grpc::StatusCode::UNAVAILABLE;
+    call->status = Unavailable(std::string(BackendName(Method::kBackend)) + " backend: the orchestrator is shutting down");
+    in_flight->Unregister();
+    done(*call);
+    return;
+  }
   Method::Start(backends, &raw->context, &raw->request, &raw->response,
-                [&backends, in_flight = std::make_shared<Backends::InFlight>(&backends), begin, call = std::move(call),
+                [&backends, in_flight = std::move(in_flight), begin, call = std::move(call),
                  done = std::move(done)](grpc::Status status) mutable {
                   backends.Observe(Method::kBackend, status.error_code(), Clock::now() - begin);
                   call->code = status.error_code();
@@ -106,7 +120,9 @@ void Invoke(Backends& backends, Deadline deadline, std::shared_ptr<BackendCall<M
                   done(*call);
                   // The context goes before `done` and the token (both
                   // released with this callback), so ~Backends never races
-                  // the destruction of a context on its channels.
+                  // the destruction of a context on its channels; it is
+                  // unregistered first, so ~Backends never cancels a freed one.
+                  in_flight->Unregister();
                   call.reset();
                 });
 }

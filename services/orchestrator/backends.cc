@@ -4,6 +4,8 @@
 #include "common/rpc/grpc_status.h"
 #include "common/rpc/metrics.h"
 
+#include <vector>
+
 namespace grace::services::orchestrator {
 namespace {
 
@@ -50,19 +52,45 @@ StatusOr<std::unique_ptr<Backends>> Backends::Create(const BackendTargets& targe
   return b;
 }
 
-Backends::InFlight::InFlight(Backends* backends) : backends_(backends) {
+Backends::InFlight::InFlight(Backends* backends, std::weak_ptr<grpc::ClientContext> context)
+    : backends_(backends) {
   std::lock_guard<std::mutex> lock(backends_->in_flight_mu_);
   ++backends_->in_flight_;
+  if (!context.expired()) {
+    backends_->contexts_.emplace(this, std::move(context));
+    registered_ = true;
+  }
+}
+
+void Backends::InFlight::Unregister() {
+  std::lock_guard<std::mutex> lock(backends_->in_flight_mu_);
+  if (registered_) backends_->contexts_.erase(this);
+  registered_ = false;
 }
 
 Backends::InFlight::~InFlight() {
   std::lock_guard<std::mutex> lock(backends_->in_flight_mu_);
+  if (registered_) backends_->contexts_.erase(this);
   if (--backends_->in_flight_ == 0) backends_->in_flight_cv_.notify_all();
 }
 
 Backends::~Backends() {
+  // A bounded wait would let late callbacks touch freed stubs; an unbounded
+  // one could hang on a slow backend. Cancelling every call still in flight
+  // makes each complete promptly, so waiting for all of them is both safe
+  // and quick.
+  shutting_down_.store(true, std::memory_order_release);
+  std::vector<std::shared_ptr<grpc::ClientContext>> live;
+  {
+    std::lock_guard<std::mutex> lock(in_flight_mu_);
+    for (auto& [token, context] : contexts_) {
+      if (auto c = context.lock()) live.push_back(std::move(c));
+    }
+  }
+  for (auto& context : live) context->TryCancel();
+  live.clear();  // may destroy contexts: the channels are still alive here
   std::unique_lock<std::mutex> lock(in_flight_mu_);
-  in_flight_cv_.wait_for(lock, std::chrono::seconds(5), [this] { return in_flight_ == 0; });
+  in_flight_cv_.wait(lock, [this] { return in_flight_ == 0; });
 }
 
 void Backends::Observe(Backend backend, grpc::StatusCode code, std::chrono::steady_clock::duration elapsed) {

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <memory>
 #include <string>
+#include <unordered_map>
 
 #include <grpcpp/grpcpp.h>
 #include <prometheus/counter.h>
@@ -55,20 +56,30 @@ class Backends {
   // backend, the flag that configures it, and what to do.
   Status Describe(Backend backend, const grpc::Status& status) const;
 
-  // Held by every routing job while it exists. Callbacks of backend calls run
-  // on gRPC threads and may still be unwinding (destroying their contexts)
-  // after the client got its answer; ~Backends waits for them, so none
-  // outlives the channels and stubs it used.
+  // Held by every backend call while it exists. Callbacks of backend calls
+  // run on gRPC threads and may still be unwinding (destroying their
+  // contexts) after the client got its answer; ~Backends cancels the calls
+  // still registered and waits for every token, so no callback outlives the
+  // channels and stubs it used.
   class InFlight {
    public:
-    explicit InFlight(Backends* backends);
+    // context (may be empty) is cancelled by ~Backends until Unregister; a
+    // weak reference, so ~Backends can keep it alive while it cancels
+    // without holding its lock (a cancellation may run the callback inline).
+    InFlight(Backends* backends, std::weak_ptr<grpc::ClientContext> context);
     ~InFlight();
     InFlight(const InFlight&) = delete;
     InFlight& operator=(const InFlight&) = delete;
+    // Before the context is destroyed.
+    void Unregister();
 
    private:
     Backends* backends_;
+    bool registered_ = false;
   };
+  // True once ~Backends has begun: new calls fail at once instead of
+  // starting on channels about to go.
+  bool shutting_down() const { return shutting_down_.load(std::memory_order_acquire); }
   ~Backends();
 
  private:
@@ -77,6 +88,8 @@ class Backends {
   std::mutex in_flight_mu_;
   std::condition_variable in_flight_cv_;
   int in_flight_ = 0;
+  std::unordered_map<InFlight*, std::weak_ptr<grpc::ClientContext>> contexts_;  // calls ~Backends may cancel
+  std::atomic<bool> shutting_down_{false};
 
   std::array<std::string, kBackendCount> targets_;
   std::shared_ptr<grpc::Channel> gate_channel_, llm_channel_, autoencoder_channel_;

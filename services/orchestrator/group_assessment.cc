@@ -3,6 +3,7 @@
 #include <atomic>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 
 #include "common/api/convert.h"
@@ -34,7 +35,7 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
   void Start() {
     for (AssessItem* item : items_) {
       item->Reset();
-      item->status = PrepareItem(item);
+      item->status = PrepareItem(item, assessor_->options().item_limits);
       if (item->status.ok()) valid_.push_back(item);
     }
     if (valid_.empty()) return Finish();
@@ -87,13 +88,25 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
         item->status = Internal("llm answered scene " + item->scene.id + " without " + ActionName(*missing));
         continue;
       }
+      // Fail closed: a NaN p_uncertain or a label this build does not know
+      // must not read as CERTAIN (the robot would act on unchecked scores).
+      const auto& gated = classified.results(i);
+      const grace::v1::Certainty label = gated.label();
+      if (!(gated.p_uncertain() >= 0.0 && gated.p_uncertain() <= 1.0) ||
+          (label != grace::v1::CERTAINTY_CERTAIN && label != grace::v1::CERTAINTY_UNCERTAIN)) {
+        item->status = Internal("gate backend (--gate " + backends_.target(Backend::kGate) + ") answered scene '" +
+                                item->scene.id + "' with p_uncertain " + std::to_string(gated.p_uncertain()) +
+                                " and label " + std::to_string(static_cast<int>(label)) +
+                                "; expected a probability and CERTAINTY_CERTAIN or CERTAINTY_UNCERTAIN");
+        continue;
+      }
       auto* r = item->response;
       r->set_scene_id(item->scene.id);
-      r->set_p_uncertain(classified.results(i).p_uncertain());
+      r->set_p_uncertain(gated.p_uncertain());
       r->set_gate_model_id(classified.model_id());
       r->set_llm_model_id(scored.model_id());
       api::SlotScoresToProto(item->llm_scores, item->actions, r->mutable_llm_scores());
-      if (classified.results(i).label() != grace::v1::CERTAINTY_UNCERTAIN) {
+      if (label == grace::v1::CERTAINTY_CERTAIN) {
         r->set_route(grace::v1::ROUTE_CERTAIN);
         *r->mutable_final_scores() = r->llm_scores();
       } else if (!item->has_explanation()) {
@@ -166,10 +179,11 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
                                                api::LabelProbability::kKeepGiven, &labels);
       if (!read.ok()) failure = Internal("llm labelled the explanation text badly: " + read.message());
     }
+    std::lock_guard<std::mutex> lock(second_stage_mu_);
     for (AssessItem* item : group) {
       if (failure.ok()) {
         item->explanation = labels;
-      } else {
+      } else if (item->status.ok()) {
         item->status = failure;
       }
     }
@@ -181,10 +195,11 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
       failure = Internal("llm answered " + std::to_string(call.response.results_size()) + " results for " +
                          std::to_string(group.size()) + " scenes");
     }
+    std::lock_guard<std::mutex> lock(second_stage_mu_);
     for (size_t i = 0; i < group.size(); ++i) {
       if (failure.ok()) {
         api::ReadAnsweredScores(call.response.results(static_cast<int>(i)).scores(), &group[i]->llm_scores);
-      } else {
+      } else if (group[i]->status.ok()) {
         group[i]->status = failure;
       }
     }
@@ -279,7 +294,9 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
         assessor_->CountRoute(item->response->route());
       } else {
         item->response->Clear();
-        item->response->set_scene_id(item->request->scene().scene_id());
+        // An id over the limit is not echoed (it is what the error is about).
+        const std::string& id = item->request->scene().scene_id();
+        if (id.size() <= assessor_->options().item_limits.max_scene_id_bytes) item->response->set_scene_id(id);
         api::StatusToProto(item->status, item->response->mutable_error());
       }
     }
@@ -302,6 +319,10 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
   std::vector<AssessItem*> to_correct_;  // uncertain, with an explanation
   std::atomic<int> first_stage_pending_{0};
   std::atomic<int> second_stage_pending_{0};
+  // The label and score calls of stage 2 answer on different gRPC threads
+  // and may both fail the same item: its status is written under this lock
+  // (the first failure wins).
+  std::mutex second_stage_mu_;
   std::atomic<int> corrections_pending_{0};
   std::shared_ptr<BackendCall<GateClassify>> gate_call_;
   std::shared_ptr<BackendCall<LlmScore>> llm_call_;

@@ -42,8 +42,24 @@ int main(int argc, char** argv) {
       ->envname("GRACE_STREAM_WINDOW")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
+  app.add_option("--stream-window-bytes", assess.stream_window_bytes,
+                 "Bytes of requests of one AssessStream read and not yet answered (reading pauses beyond)")
+      ->envname("GRACE_STREAM_WINDOW_BYTES")
+      ->check(CLI::Range(int64_t{1024}, int64_t{1} << 34))
+      ->capture_default_str();
+  app.add_option("--max-scene-id-bytes", assess.item_limits.max_scene_id_bytes,
+                 "Longest scene_id accepted (bytes); longer is INVALID_ARGUMENT before any backend call")
+      ->envname("GRACE_MAX_SCENE_ID_BYTES")
+      ->check(CLI::Range(1, 1 << 20))
+      ->capture_default_str();
+  app.add_option("--max-explanation-chars", assess.item_limits.max_explanation_chars,
+                 "Longest explanation text accepted (characters); longer is INVALID_ARGUMENT")
+      ->envname("GRACE_MAX_EXPLANATION_CHARS")
+      ->check(CLI::Range(1, 1 << 20))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   assess.backend_timeout = std::chrono::milliseconds(backend_timeout_ms);
+  assess.max_batch_items = options.limits.max_batch_items;
   grace::rpc::SetupLogging("grace-orchestrator", options.log_level);
 
   grace::rpc::Server server("orchestrator", options);
@@ -54,6 +70,7 @@ int main(int argc, char** argv) {
   }
   grace::services::orchestrator::OrchestratorService service(std::move(*backends), assess,
                                                              server.metrics().registry().get());
+  service.SetInflightLimiter(&server.inflight());
   server.AddService(&service);
   if (auto s = server.Start(); !s.ok()) {
     spdlog::critical("{}", s.message());

@@ -16,7 +16,22 @@ int64_t NowUnixMs() {
       .count();
 }
 
+// A stream refused before it started (--max-inflight).
+class RefusedStream final : public grpc::ServerBidiReactor<grace::v1::AssessRequest, grace::v1::AssessResponse> {
+ public:
+  explicit RefusedStream(const grpc::Status& status) { Finish(status); }
+  void OnDone() override { delete this; }
+};
+
 }  // namespace
+
+rpc::InflightLimiter::Token OrchestratorService::Admit(bool* refused) {
+  *refused = false;
+  if (inflight_ == nullptr) return nullptr;
+  auto token = inflight_->TryAcquire();
+  *refused = token == nullptr;
+  return token;
+}
 
 OrchestratorService::OrchestratorService(std::unique_ptr<Backends> backends, AssessOptions options,
                                          prometheus::Registry* registry)
@@ -30,11 +45,17 @@ grpc::ServerUnaryReactor* OrchestratorService::Assess(grpc::CallbackServerContex
                                                       const grace::v1::AssessRequest* request,
                                                       grace::v1::AssessResponse* response) {
   auto* reactor = context->DefaultReactor();
+  bool refused;
+  auto token = Admit(&refused);
+  if (refused) {
+    reactor->Finish(inflight_->Refusal());
+    return reactor;
+  }
   auto item = std::make_shared<AssessItem>();
   item->request = request;
   item->response = response;
   assessor_.Run({item.get()}, assessor_.DeadlineFor(*context),
-                [reactor, item] { reactor->Finish(rpc::ToGrpc(item->status)); });
+                [reactor, item, token] { reactor->Finish(rpc::ToGrpc(item->status)); });
   return reactor;
 }
 
@@ -43,6 +64,16 @@ grpc::ServerUnaryReactor* OrchestratorService::AssessBatch(grpc::CallbackServerC
                                                            grace::v1::AssessBatchResponse* response) {
   auto* reactor = context->DefaultReactor();
   const int n = request->requests_size();
+  if (const Status limit = rpc::CheckBatchItems(n, assessor_.options().max_batch_items, "requests"); !limit.ok()) {
+    reactor->Finish(rpc::ToGrpc(limit));
+    return reactor;
+  }
+  bool refused;
+  auto token = Admit(&refused);
+  if (refused) {
+    reactor->Finish(inflight_->Refusal());
+    return reactor;
+  }
   auto items = std::make_shared<std::vector<AssessItem>>(static_cast<size_t>(n));
   response->mutable_responses()->Reserve(n);
   std::vector<AssessItem*> pointers(static_cast<size_t>(n));
@@ -53,13 +84,16 @@ grpc::ServerUnaryReactor* OrchestratorService::AssessBatch(grpc::CallbackServerC
   }
   // A failed scene is an error inside its answer; the call itself succeeds.
   assessor_.RunChunked(std::move(pointers), assessor_.DeadlineFor(*context),
-                       [reactor, items] { reactor->Finish(grpc::Status::OK); });
+                       [reactor, items, token] { reactor->Finish(grpc::Status::OK); });
   return reactor;
 }
 
 grpc::ServerBidiReactor<grace::v1::AssessRequest, grace::v1::AssessResponse>* OrchestratorService::AssessStream(
     grpc::CallbackServerContext* context) {
-  return new AssessStreamReactor(&assessor_, context);
+  bool refused;
+  auto token = Admit(&refused);
+  if (refused) return new RefusedStream(inflight_->Refusal());
+  return new AssessStreamReactor(&assessor_, context, std::move(token));
 }
 
 grpc::ServerUnaryReactor* OrchestratorService::Explain(grpc::CallbackServerContext* context,

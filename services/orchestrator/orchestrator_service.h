@@ -11,6 +11,7 @@
 #include <prometheus/registry.h>
 
 #include "common/rpc/arena_allocator.h"
+#include "common/rpc/limits.h"
 #include "grace/v1/orchestrator.grpc.pb.h"
 #include "services/orchestrator/assessor.h"
 #include "services/orchestrator/backends.h"
@@ -36,7 +37,15 @@ class OrchestratorService final : public grace::v1::OrchestratorService::Callbac
                                          const grace::v1::GetModelInfoRequest* request,
                                          grace::v1::ModelInfo* response) override;
 
+  // --max-inflight for Assess, AssessBatch and AssessStream (a stream is one
+  // call for its whole life); null = no limit. Must outlive the service.
+  void SetInflightLimiter(rpc::InflightLimiter* limiter) { inflight_ = limiter; }
+
  private:
+  // A token for one call, or null when the limit refuses it.
+  rpc::InflightLimiter::Token Admit(bool* refused);
+
+  rpc::InflightLimiter* inflight_ = nullptr;
   std::unique_ptr<Backends> backends_;
   Assessor assessor_;
   int64_t started_at_unix_ms_;

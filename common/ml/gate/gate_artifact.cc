@@ -49,7 +49,14 @@ StatusOr<std::unique_ptr<GatePredictor>> GatePredictor::Load(const std::string& 
   } catch (const nlohmann::json::exception& e) {
     return DataLoss("gate artifact " + path + " is not valid JSON: " + e.what());
   }
-  StatusOr<std::unique_ptr<GatePredictor>> p = FromJson(j);
+  // FromJson reads types with checks and catches json errors; the family
+  // loaders underneath (libsvm, xgboost) may throw their own.
+  StatusOr<std::unique_ptr<GatePredictor>> p = DataLoss("unset");
+  try {
+    p = FromJson(j);
+  } catch (const std::exception& e) {
+    p = DataLoss(std::string("model could not be loaded: ") + e.what());
+  }
   if (!p.ok()) return p.status().WithContext("gate artifact " + path);
   return p;
 }

@@ -53,8 +53,26 @@ StatusOr<AeConfig> AeConfig::FromJson(const nlohmann::json& j) {
   } catch (const nlohmann::json::exception& e) {
     return DataLoss(std::string("architecture: ") + e.what());
   }
-  if (c.slots < 1 || c.latent < 1 || c.branch_width < 1 || c.decoder.empty())
-    return DataLoss("architecture: non-positive width in " + j.dump());
+  // Widths are bounded as well as positive: the network is allocated from
+  // them before any tensor is read, so a width of 2^30 would abort on
+  // bad_alloc instead of failing the load.
+  const auto check = [&](const std::string& field, int w) -> Status {
+    if (w < 1 || w > kMaxLayerWidth)
+      return DataLoss("architecture." + field + " is " + std::to_string(w) + ", expected 1.." +
+                      std::to_string(kMaxLayerWidth));
+    return Status::Ok();
+  };
+  GRACE_RETURN_IF_ERROR(check("slots", c.slots));
+  GRACE_RETURN_IF_ERROR(check("latent", c.latent));
+  GRACE_RETURN_IF_ERROR(check("branch_width", c.branch_width));
+  if (c.decoder.empty()) return DataLoss("architecture.decoder is empty");
+  if (c.encoder.size() > 64 || c.decoder.size() > 64)
+    return DataLoss("architecture: " + std::to_string(c.encoder.size()) + " encoder and " +
+                    std::to_string(c.decoder.size()) + " decoder layers, expected at most 64 each");
+  for (size_t i = 0; i < c.encoder.size(); ++i) GRACE_RETURN_IF_ERROR(check("encoder[" + std::to_string(i) + "]", c.encoder[i]));
+  for (size_t i = 0; i < c.decoder.size(); ++i) GRACE_RETURN_IF_ERROR(check("decoder[" + std::to_string(i) + "]", c.decoder[i]));
+  if (!std::isfinite(c.alpha) || !std::isfinite(c.input_noise) || !std::isfinite(c.kl_weight))
+    return DataLoss("architecture: alpha, input_noise and kl_weight must be finite");
   return c;
 }
 
@@ -125,10 +143,16 @@ nlohmann::json Autoencoder::WeightsToJson() const {
 }
 
 Status Autoencoder::WeightsFromJson(const nlohmann::json& j) {
-  if (!j.is_object() || j.value("encoding", "") != "base64-f32le-rowmajor" || !j.contains("tensors"))
+  if (!j.is_object() || !j.contains("encoding") || j["encoding"] != "base64-f32le-rowmajor" || !j.contains("tensors"))
     return DataLoss("weights: expected encoding 'base64-f32le-rowmajor' and tensors");
+  if (!j["tensors"].is_array()) return DataLoss("weights.tensors is " + std::string(j["tensors"].type_name()) + ", expected an array");
   std::map<std::string, const nlohmann::json*> by_name;
-  for (const auto& t : j["tensors"]) by_name[t.value("name", "")] = &t;
+  for (size_t i = 0; i < j["tensors"].size(); ++i) {
+    const auto& t = j["tensors"][i];
+    if (!t.is_object() || !t.contains("name") || !t["name"].is_string())
+      return DataLoss("weights.tensors[" + std::to_string(i) + "] has no string name");
+    by_name[t["name"].get<std::string>()] = &t;
+  }
   auto load = [&](Sequential& s, const std::string& prefix) -> Status {
     for (size_t i = 0; i < s.layers().size(); ++i) {
       Dense& d = s.layers()[i];

@@ -23,6 +23,9 @@
 
 namespace grace::ml::nn {
 
+// The widest layer an artifact may declare (the paper's widest is 256).
+inline constexpr int kMaxLayerWidth = 16384;
+
 struct AeConfig {
   int slots = 9;
   bool explanations = true;  // GRACE (condition + explanation branch and head)

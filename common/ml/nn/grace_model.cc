@@ -64,19 +64,48 @@ Status GraceModel::Save(const std::string& path) const {
   return Status::Ok();
 }
 
+namespace {
+
+// The string at artifact[field], or "" when it is missing or not a string
+// (json::value throws type_error on a mismatch: "format": 3 aborted grace-ae).
+std::string StringField(const nlohmann::json& artifact, const char* field) {
+  auto it = artifact.find(field);
+  return it != artifact.end() && it->is_string() ? it->get<std::string>() : std::string();
+}
+
+}  // namespace
+
 StatusOr<std::unique_ptr<GraceModel>> GraceModel::FromJson(const nlohmann::json& artifact) {
-  if (!artifact.is_object() || artifact.value("format", "") != kGraceArtifactFormat)
+  // The checks below name each bad field; the catch is the backstop, so no
+  // artifact (a file is input) can throw out of a load, at start or on SIGHUP.
+  try {
+    return FromJsonChecked(artifact);
+  } catch (const std::exception& e) {
+    return DataLoss(std::string("model artifact: ") + e.what());
+  }
+}
+
+StatusOr<std::unique_ptr<GraceModel>> GraceModel::FromJsonChecked(const nlohmann::json& artifact) {
+  if (!artifact.is_object() || StringField(artifact, "format") != kGraceArtifactFormat)
     return DataLoss(std::string("not a GRACE model artifact (format != '") + kGraceArtifactFormat + "')");
-  const int version = artifact.value("version", 0);
-  if (version != kGraceArtifactVersion)
-    return FailedPrecondition("model artifact version " + std::to_string(version) + " unsupported (this build reads " +
-                              std::to_string(kGraceArtifactVersion) + ")");
+  const auto version = artifact.find("version");
+  if (version == artifact.end() || !version->is_number_integer() || version->get<int64_t>() != kGraceArtifactVersion)
+    return FailedPrecondition("model artifact version " + (version == artifact.end() ? std::string("missing") : version->dump()) +
+                              " unsupported (this build reads " + std::to_string(kGraceArtifactVersion) + ")");
+  // Fields that serving reads as strings (model_id in every answer, variant
+  // in an Explain error) must be strings, or the read would throw per call.
+  for (const char* field : {"model_id", "variant"}) {
+    auto it = artifact.find(field);
+    if (it != artifact.end() && !it->is_string())
+      return DataLoss(std::string("model artifact: ") + field + " is " + it->type_name() + ", expected a string");
+  }
   core::DatasetKind kind;
-  const std::string kind_name = artifact.value("dataset_kind", "");
+  const std::string kind_name = StringField(artifact, "dataset_kind");
   if (kind_name == core::DatasetKindName(core::DatasetKind::kMannersDb)) kind = core::DatasetKind::kMannersDb;
   else if (kind_name == core::DatasetKindName(core::DatasetKind::kMannersDbPlus)) kind = core::DatasetKind::kMannersDbPlus;
   else return DataLoss("model artifact: unknown dataset_kind '" + kind_name + "'");
-  if (!artifact.contains("architecture")) return DataLoss("model artifact: missing architecture");
+  if (!artifact.contains("architecture") || !artifact["architecture"].is_object())
+    return DataLoss("model artifact: missing architecture object");
   auto config = nn::AeConfig::FromJson(artifact["architecture"]);
   if (!config.ok()) return config.status().WithContext("model artifact");
   if (config->slots != core::ActionSlotCount(kind))

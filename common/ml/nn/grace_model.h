@@ -68,6 +68,8 @@ class GraceModel {
 
  private:
   GraceModel(core::DatasetKind kind, nn::Autoencoder network, nlohmann::json metadata);
+  // FromJson without its exception backstop.
+  static StatusOr<std::unique_ptr<GraceModel>> FromJsonChecked(const nlohmann::json& artifact);
   Output Run(float condition, const Eigen::MatrixXf& scores, const Eigen::MatrixXf* labels) const;
 
   core::DatasetKind kind_;

@@ -1,6 +1,7 @@
 #include "common/ml/nn/tensor_io.h"
 
 #include <bit>
+#include <cmath>
 #include <cstring>
 
 namespace grace::ml::nn {
@@ -64,12 +65,18 @@ nlohmann::json TensorToJson(const std::string& name, const float* col_major, int
 }
 
 Status TensorFromJson(const nlohmann::json& j, const std::string& name, float* col_major, int rows, int cols) {
+  // Every type is checked before it is read: nlohmann's get<> throws on a
+  // mismatch, and an artifact is input (a bad file must be a Status, never
+  // an abort of the serving process).
   if (!j.is_object() || !j.contains("shape") || !j.contains("data"))
     return DataLoss("tensor '" + name + "': missing shape or data");
   const auto& shape = j["shape"];
-  if (!shape.is_array() || shape.size() != 2 || shape[0].get<int>() != rows || shape[1].get<int>() != cols)
+  const auto is_dim = [](const nlohmann::json& d) { return d.is_number_integer() || d.is_number_unsigned(); };
+  if (!shape.is_array() || shape.size() != 2 || !is_dim(shape[0]) || !is_dim(shape[1]) ||
+      shape[0].get<int64_t>() != rows || shape[1].get<int64_t>() != cols)
     return DataLoss("tensor '" + name + "': shape " + shape.dump() + ", expected [" + std::to_string(rows) + "," +
                     std::to_string(cols) + "]");
+  if (!j["data"].is_string()) return DataLoss("tensor '" + name + "': data is " + j["data"].type_name() + ", expected a base64 string");
   auto bytes = Base64Decode(j["data"].get<std::string>());
   if (!bytes.ok()) return bytes.status().WithContext("tensor '" + name + "'");
   const size_t n = static_cast<size_t>(rows) * cols;
@@ -78,6 +85,12 @@ Status TensorFromJson(const nlohmann::json& j, const std::string& name, float* c
                     std::to_string(n * sizeof(float)));
   std::vector<float> row_major(n);
   std::memcpy(row_major.data(), bytes->data(), bytes->size());
+  for (size_t i = 0; i < n; ++i) {
+    // A NaN or infinite weight would make every answer NaN.
+    if (!std::isfinite(row_major[i]))
+      return DataLoss("tensor '" + name + "': element " + std::to_string(i) + " is " + std::to_string(row_major[i]) +
+                      " (weights must be finite)");
+  }
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c) col_major[static_cast<size_t>(c) * rows + r] = row_major[static_cast<size_t>(r) * cols + c];
   return Status::Ok();

@@ -1,5 +1,10 @@
+#include <cmath>
 #include <filesystem>
 #include <thread>
+
+#include <sqlite3.h>
+
+#include <atomic>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -168,6 +173,108 @@ TEST(TopKCacheTest, ConcurrentMissesShareOneCall) {
   const auto c = cache.Counters();
   EXPECT_EQ(c.misses, 1);
   EXPECT_EQ(c.coalesced + c.hits_l1, 99);
+}
+
+// A backend call that throws must not break the key: the leader and its
+// waiters get an error, and the next caller asks again (before, the waiters
+// got a broken promise and every later call joined the dead flight).
+TEST(TopKCacheTest, ThrowingBackendCallLeavesNoBrokenFlight) {
+  TopKCache cache(100, std::chrono::milliseconds(0), nullptr);
+  CacheSubject subject{"m", "t@1", "p", 5};
+  const CacheKey key = subject.Key();
+  std::atomic<bool> entered{false};
+  auto throws = [&]() -> StatusOr<TopK> {
+    entered = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    throw std::runtime_error("backend exploded");
+  };
+  StatusOr<CachedAnswer> leader = Internal("unset"), waiter = Internal("unset");
+  std::thread lead([&] {
+    EXPECT_NO_THROW(leader = cache.GetOrCompute(subject, key, throws));
+  });
+  while (!entered) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  std::thread wait([&] {
+    EXPECT_NO_THROW(waiter = cache.GetOrCompute(subject, key, throws));
+  });
+  lead.join();
+  wait.join();
+  ASSERT_FALSE(leader.ok());
+  EXPECT_EQ(leader.status().code(), StatusCode::kInternal);
+  EXPECT_THAT(leader.status().message(), ::testing::HasSubstr("backend exploded"));
+  EXPECT_FALSE(waiter.ok());
+  auto ok = [&]() -> StatusOr<TopK> { return Answer(0.25); };
+  StatusOr<CachedAnswer> again = Internal("unset");
+  EXPECT_NO_THROW(again = cache.GetOrCompute(subject, key, ok));
+  ASSERT_TRUE(again.ok()) << again.status().message();
+  EXPECT_EQ(again->tier, AnswerTier::kBackend);
+}
+
+// An answer that cannot be a probability (logprob 750: exp overflows; NaN)
+// is refused and never cached, in L1 or L2.
+TEST(TopKCacheTest, NonProbabilityAnswersAreRefusedNotCached) {
+  const std::string path = TempDb("nonprob.sqlite");
+  auto l2 = OpenL2Cache("sqlite:" + path);
+  ASSERT_TRUE(l2.ok());
+  TopKCache cache(100, std::chrono::milliseconds(0), std::move(*l2));
+  for (double bad : {750.0, std::nan("")}) {
+    CacheSubject subject{"m", "t@1", "p" + std::to_string(bad), 5};
+    const CacheKey key = subject.Key();
+    int calls = 0;
+    auto compute = [&]() -> StatusOr<TopK> {
+      ++calls;
+      TopK t;
+      t.tokens.push_back({"A", bad});
+      return t;
+    };
+    auto first = cache.GetOrCompute(subject, key, compute);
+    ASSERT_FALSE(first.ok()) << bad;
+    EXPECT_EQ(first.status().code(), StatusCode::kFailedPrecondition);
+    EXPECT_THAT(first.status().message(), ::testing::HasSubstr("not the log of a probability"));
+    EXPECT_FALSE(cache.GetOrCompute(subject, key, compute).ok());
+    EXPECT_EQ(calls, 2) << "a refused answer was cached";
+  }
+  EXPECT_EQ(cache.Counters().l2_entries, 0);
+  EXPECT_FALSE(ParseTopK(R"({"top": [["A", 750]]})", "x").ok());
+}
+
+// Another process (here: another connection, which SQLite locks the same
+// way) holds the file's write lock: lookups are still answered, quickly,
+// instead of each waiting 5 s behind one mutex.
+TEST(TopKCacheTest, SqliteLockedElsewhereDoesNotStallCalls) {
+  const std::string path = TempDb("locked.sqlite");
+  auto l2 = OpenL2Cache("sqlite:" + path);
+  ASSERT_TRUE(l2.ok());
+  sqlite3* other = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &other), SQLITE_OK);
+  // The write lock (in WAL mode readers still read; every write waits).
+  ASSERT_EQ(sqlite3_exec(other, "BEGIN IMMEDIATE; INSERT INTO grace_meta VALUES('lock','held');",
+                         nullptr, nullptr, nullptr),
+            SQLITE_OK);
+  TopKCache cache(0, std::chrono::milliseconds(0), std::move(*l2));
+  auto compute = [&]() -> StatusOr<TopK> { return Answer(0.5); };
+  std::vector<std::thread> threads;
+  std::atomic<int> failed{0};
+  std::atomic<int64_t> worst_ms{0};
+  for (int t = 0; t < 8; ++t) {
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < 25; ++i) {
+        CacheSubject subject{"m", "t@1", "locked " + std::to_string(t * 100 + i), 5};
+        const auto begin = std::chrono::steady_clock::now();
+        if (!cache.GetOrCompute(subject, subject.Key(), compute).ok()) ++failed;
+        const int64_t ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                               std::chrono::steady_clock::now() - begin).count();
+        int64_t prev = worst_ms.load();
+        while (ms > prev && !worst_ms.compare_exchange_weak(prev, ms)) {
+        }
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(failed, 0);
+  EXPECT_LT(worst_ms.load(), 1000) << "a lookup waited " << worst_ms.load() << " ms for the locked file";
+  EXPECT_TRUE(cache.l2_circuit_open());
+  sqlite3_exec(other, "ROLLBACK", nullptr, nullptr, nullptr);
+  sqlite3_close(other);
 }
 
 }  // namespace

@@ -1,7 +1,9 @@
 // Test doubles of the gate and llm backends (test-only: the real services
 // are tested in their own directories). Scenes whose id starts with "u" are
-// uncertain, "reject" scenes are refused with INVALID_ARGUMENT; LLM scores
-// are a fixed function of action and scene; calls can be slowed down.
+// uncertain, "reject" scenes are refused with INVALID_ARGUMENT, "xnan" ones
+// get p_uncertain NaN and "xlabel" ones a label this build does not know;
+// LLM scores are a fixed function of action and scene; calls can be slowed
+// down, and the llm's second-stage calls made to fail together.
 #pragma once
 
 #include <atomic>
@@ -56,6 +58,8 @@ class FakeGate final : public grace::v1::GateService::Service {
       const bool uncertain = !id.empty() && id[0] == 'u';
       r->set_p_uncertain(uncertain ? 0.9 : 0.1);
       r->set_label(uncertain ? grace::v1::CERTAINTY_UNCERTAIN : grace::v1::CERTAINTY_CERTAIN);
+      if (id.rfind("xnan", 0) == 0) r->set_p_uncertain(std::nan(""));
+      if (id.rfind("xlabel", 0) == 0) r->set_label(static_cast<grace::v1::Certainty>(7));
     }
     resp->set_model_id(model_id);
     return grpc::Status::OK;
@@ -73,11 +77,16 @@ class FakeLlm final : public grace::v1::LlmService::Service {
   std::atomic<int> delay_ms{0};
   std::atomic<int> score_calls{0};
   std::atomic<int> label_calls{0};
+  // When set, LabelExplanation and a Score for all actions (the second-stage
+  // call) both fail with INTERNAL, each waiting (up to 1 s) until the
+  // other has arrived, so their answers reach the orchestrator together.
+  std::atomic<bool> fail_second_stage{false};
 
   grpc::Status Score(grpc::ServerContext* context, const grace::v1::ScoreRequest* req,
                      grace::v1::ScoreResponse* resp) override {
     ++score_calls;
     if (delay_ms > 0) SlowDown(context, delay_ms);
+    if (fail_second_stage && req->actions_size() == 0) return FailTogether("score");
     for (const auto& scene : req->scenes()) {
       auto* out = resp->add_results();
       out->set_scene_id(scene.scene_id());
@@ -107,6 +116,7 @@ class FakeLlm final : public grace::v1::LlmService::Service {
   grpc::Status LabelExplanation(grpc::ServerContext*, const grace::v1::LabelExplanationRequest* req,
                                 grace::v1::LabelExplanationResponse* resp) override {
     ++label_calls;
+    if (fail_second_stage) return FailTogether("label");
     if (req->text().find("close") != std::string::npos) {
       auto* l = resp->mutable_explanation()->add_labels();
       l->set_category(grace::v1::EXPLANATION_CATEGORY_ROBOT_PROXIMITY);
@@ -122,6 +132,19 @@ class FakeLlm final : public grace::v1::LlmService::Service {
     info->set_model_id("fake-llm");
     return grpc::Status::OK;
   }
+
+ private:
+  grpc::Status FailTogether(const std::string& which) {
+    const int arrived = ++second_stage_arrivals_;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+    const int pair = (arrived + 1) / 2 * 2;  // the arrival count that completes this pair
+    while (second_stage_arrivals_ < pair && std::chrono::steady_clock::now() < until) std::this_thread::yield();
+    // INTERNAL: not retried by the channel (UNAVAILABLE would be).
+    return grpc::Status(grpc::StatusCode::INTERNAL,
+                        "fake llm " + which + " call failed on purpose with a message long enough to be heap "
+                        "allocated, so that two threads writing it at once corrupt it");
+  }
+  std::atomic<int> second_stage_arrivals_{0};
 };
 
 // A plain gRPC server on a free loopback port.

@@ -466,3 +466,136 @@ TEST_F(OrchestratorTest, ExplainNamesAMissingHumanScore) {
 
 }  // namespace
 }  // namespace grace::services::orchestrator
+
+namespace grace::services::orchestrator {
+namespace {
+
+// Regression tests for the defects of issue 13 (each failed, or under ASan /
+// TSan reported, on the code before the fix).
+
+// Fail closed: a gate answer that is not a probability, or a label this
+// build does not know, must not route the scene as CERTAIN.
+TEST_F(OrchestratorTest, NanOrUnknownGateAnswerIsAnErrorNotCertain) {
+  StartOrchestrator();
+  for (const std::string id : {"xnan-1", "xlabel-1"}) {
+    AssessResponse resp;
+    const grpc::Status s = Assess(Request(id), &resp);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INTERNAL) << id;
+    EXPECT_NE(s.error_message().find("gate backend (--gate " + gate_server_->target()), std::string::npos)
+        << s.error_message();
+    EXPECT_NE(resp.route(), grace::v1::ROUTE_CERTAIN) << id;
+  }
+}
+
+// LabelExplanation and the extra full Score call of one scene fail at the
+// same moment on two gRPC threads: both wrote AssessItem::status unlocked (a
+// data race TSan reports; with long messages it could corrupt the string).
+// Now one failure wins and the answer is a clean error.
+TEST_F(OrchestratorTest, SecondStageFailuresTogetherGiveOneCleanError) {
+  StartOrchestrator();
+  llm_.fail_second_stage = true;
+  for (int i = 0; i < 50; ++i) {
+    AssessRequest req = Request("u-race-" + std::to_string(i));
+    req.mutable_explanation()->set_text("the robot is too close");
+    req.add_actions(grace::v1::ACTION_CARRY_DRINKS);  // a subset: the full Score call is needed
+    AssessResponse resp;
+    const grpc::Status s = Assess(req, &resp);
+    ASSERT_EQ(s.error_code(), grpc::StatusCode::INTERNAL) << s.error_message();
+    EXPECT_NE(s.error_message().find("fake llm"), std::string::npos) << s.error_message();
+    EXPECT_NE(s.error_message().find("failed on purpose"), std::string::npos) << s.error_message();
+  }
+}
+
+// Every item of a batch fails validation, one chunk per item: each chunk
+// finished inside the call that started the next one, nesting one stack
+// frame set per chunk (200,000 chunks overflowed the stack).
+TEST_F(OrchestratorTest, BatchOfInvalidItemsInTinyChunksDoesNotRecurse) {
+  AssessOptions options;
+  options.max_batch = 1;
+  options.batch_parallelism = 1;
+  options.max_batch_items = 1000000;
+  StartOrchestrator(options);
+  grace::v1::AssessBatchRequest req;
+  constexpr int kItems = 200000;
+  for (int i = 0; i < kItems; ++i) req.add_requests();  // no scene: INVALID_ARGUMENT each
+  grace::v1::AssessBatchResponse resp;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + 60s);
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(-1);  // 200,000 error answers are ~10 MB
+  auto stub = grace::v1::OrchestratorService::NewStub(
+      grpc::CreateCustomChannel(server_->target(), grpc::InsecureChannelCredentials(), args));
+  const grpc::Status s = stub->AssessBatch(&ctx, req, &resp);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  ASSERT_EQ(resp.responses_size(), kItems);
+  EXPECT_EQ(resp.responses(kItems - 1).error().code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(gate_.classify_calls, 0);
+}
+
+// A client cancels a busy stream: groups are in flight at the (slow)
+// backends, more requests wait, writes fail. Finish and OnDone ran while a
+// group was in flight, and the next group read the freed server context
+// (ASan: heap-use-after-free in StartGroup). The orchestrator must go on
+// serving, with nothing left in flight.
+TEST_F(OrchestratorTest, CancellingBusyStreamsLeavesTheServerHealthy) {
+  AssessOptions options;
+  options.stream_window = 16;
+  StartOrchestrator(options);
+  gate_.delay_ms = 30;
+  for (int round = 0; round < 20; ++round) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + 10s);
+    auto stream = stub_->AssessStream(&ctx);
+    for (int i = 0; i < 40; ++i) {
+      if (!stream->Write(Request("c-" + std::to_string(round) + "-" + std::to_string(i)))) break;
+    }
+    AssessResponse r;
+    if (round % 2 == 0) stream->Read(&r);  // sometimes after the first answer
+    std::this_thread::sleep_for(std::chrono::milliseconds(round % 5 * 7));
+    ctx.TryCancel();
+    stream->Finish();
+  }
+  gate_.delay_ms = 0;
+  AssessResponse resp;
+  ASSERT_TRUE(Assess(Request("after"), &resp).ok());
+  EXPECT_EQ(resp.route(), grace::v1::ROUTE_CERTAIN);
+  // The service (and its Backends) goes with calls that were cancelled
+  // still unwinding; ~Backends must wait for them.
+  server_.reset();
+  service_.reset();
+}
+
+// ~Backends waited at most 5 s, after which a callback still in flight could
+// touch the freed stubs; now it cancels what is in flight and waits for it,
+// which is quick.
+TEST_F(OrchestratorTest, DestroyingBackendsCancelsCallsInFlightAndWaitsForThem) {
+  gate_.delay_ms = 20000;
+  BackendTargets targets;
+  targets.gate = gate_server_->target();
+  targets.llm = llm_server_->target();
+  targets.autoencoder = ae_server_->target();
+  auto backends = Backends::Create(targets, nullptr);
+  ASSERT_TRUE(backends.ok());
+  std::atomic<bool> done{false};
+  std::atomic<int> code{-1};
+  auto call = std::make_shared<BackendCall<GateClassify>>();
+  *call->request.add_scenes() = testing::MakeScene("slow");
+  Invoke(**backends, std::chrono::system_clock::now() + 30s, call, [&](auto& answered) {
+    code = static_cast<int>(answered.code);
+    done = true;
+  });
+  call.reset();
+  const auto until = std::chrono::steady_clock::now() + 5s;
+  while (gate_.classify_calls == 0 && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(1ms);
+  ASSERT_EQ(gate_.classify_calls, 1);
+  const auto begin = std::chrono::steady_clock::now();
+  backends->reset();
+  const auto took = std::chrono::steady_clock::now() - begin;
+  EXPECT_TRUE(done) << "~Backends returned with the callback still to run";
+  EXPECT_EQ(code, static_cast<int>(grpc::StatusCode::CANCELLED));
+  EXPECT_LT(took, 2s);
+  gate_.delay_ms = 0;
+}
+
+}  // namespace
+}  // namespace grace::services::orchestrator

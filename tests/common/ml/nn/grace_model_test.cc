@@ -3,7 +3,9 @@
 // score carries no information. Correction with explanations must beat the
 // no-explanation AE by far; explanation generation must name the category
 // that set a score; the artifact must round-trip exactly.
+#include <cmath>
 #include <cstdio>
+#include <functional>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -11,6 +13,7 @@
 #include "common/core/explanation.h"
 #include "common/ml/nn/grace_model.h"
 #include "common/ml/nn/autoencoder.h"
+#include "common/ml/nn/tensor_io.h"
 #include "common/ml/nn/trainer.h"
 #include "common/eval/regression_metrics.h"
 
@@ -185,6 +188,67 @@ TEST(GraceModelLoadTest, Errors) {
   EXPECT_EQ(GraceModel::FromJson({{"format", "other"}}).status().code(), StatusCode::kDataLoss);
   EXPECT_EQ(GraceModel::FromJson({{"format", kGraceArtifactFormat}, {"version", 99}}).status().code(),
             StatusCode::kFailedPrecondition);
+}
+
+// Every type or shape error in an artifact is a Status (DataLoss or
+// FailedPrecondition), never an exception: "format": 3 or a shape holding a
+// string used to throw nlohmann::json::type_error out of Load, aborting
+// grace-autoencoder with exit code 134 (and a SIGHUP with such a file would
+// have killed a serving process).
+TEST_F(GraceToyTest, EveryMalformedArtifactIsAStatusNotAnException) {
+  const nlohmann::json good = grace_->ToJson();
+  ASSERT_TRUE(GraceModel::FromJson(good).ok());
+  using Edit = std::function<void(nlohmann::json&)>;
+  const auto tensors = [](nlohmann::json& j) -> nlohmann::json& { return j["weights"]["tensors"]; };
+  const std::vector<std::pair<std::string, Edit>> edits = {
+      {"format number", [](auto& j) { j["format"] = 3; }},
+      {"version string", [](auto& j) { j["version"] = "1"; }},
+      {"dataset_kind number", [](auto& j) { j["dataset_kind"] = 5; }},
+      {"model_id number", [](auto& j) { j["model_id"] = 5; }},
+      {"variant object", [](auto& j) { j["variant"] = nlohmann::json::object(); }},
+      {"architecture string", [](auto& j) { j["architecture"] = "x"; }},
+      {"slots string", [](auto& j) { j["architecture"]["slots"] = "8"; }},
+      {"encoder strings", [](auto& j) { j["architecture"]["encoder"] = {"a"}; }},
+      {"encoder huge", [](auto& j) { j["architecture"]["encoder"] = {1 << 30}; }},
+      {"encoder zero", [](auto& j) { j["architecture"]["encoder"] = {0}; }},
+      {"latent negative", [](auto& j) { j["architecture"]["latent"] = -4; }},
+      {"alpha string", [](auto& j) { j["architecture"]["alpha"] = "high"; }},
+      {"encoder width not the tensors'", [](auto& j) { j["architecture"]["encoder"][0] = 65; }},
+      {"weights number", [](auto& j) { j["weights"] = 5; }},
+      {"encoding number", [](auto& j) { j["weights"]["encoding"] = 1; }},
+      {"tensors object", [&](auto& j) { tensors(j) = nlohmann::json::object(); }},
+      {"tensor number", [&](auto& j) { tensors(j)[0] = 5; }},
+      {"tensor name number", [&](auto& j) { tensors(j)[0]["name"] = 7; }},
+      {"shape string", [&](auto& j) { tensors(j)[0]["shape"] = {"a", 2}; }},
+      {"shape short", [&](auto& j) { tensors(j)[0]["shape"] = {64}; }},
+      {"shape float", [&](auto& j) { tensors(j)[0]["shape"] = {64.5, 8}; }},
+      {"data number", [&](auto& j) { tensors(j)[0]["data"] = 7; }},
+      {"data not base64", [&](auto& j) { tensors(j)[0]["data"] = "!!!!"; }},
+  };
+  for (const auto& [what, edit] : edits) {
+    nlohmann::json bad = good;
+    edit(bad);
+    StatusOr<std::unique_ptr<GraceModel>> loaded = Internal("unset");
+    EXPECT_NO_THROW(loaded = GraceModel::FromJson(bad)) << what;
+    EXPECT_FALSE(loaded.ok()) << what;
+    EXPECT_TRUE(loaded.status().code() == StatusCode::kDataLoss ||
+                loaded.status().code() == StatusCode::kFailedPrecondition)
+        << what << ": " << loaded.status().ToString();
+  }
+}
+
+TEST_F(GraceToyTest, NanWeightsAreRefused) {
+  nlohmann::json bad = grace_->ToJson();
+  auto& t = bad["weights"]["tensors"][0];
+  const int rows = t["shape"][0].get<int>(), cols = t["shape"][1].get<int>();
+  std::vector<float> values(static_cast<size_t>(rows) * cols, 0.5f);
+  values[3] = std::nanf("");
+  t["data"] = nn::Base64Encode(reinterpret_cast<const unsigned char*>(values.data()), values.size() * sizeof(float));
+  const auto loaded = GraceModel::FromJson(bad);
+  ASSERT_FALSE(loaded.ok());
+  EXPECT_EQ(loaded.status().code(), StatusCode::kDataLoss);
+  EXPECT_NE(loaded.status().message().find("element 3"), std::string::npos) << loaded.status().message();
+  EXPECT_NE(loaded.status().message().find("finite"), std::string::npos) << loaded.status().message();
 }
 
 }  // namespace
