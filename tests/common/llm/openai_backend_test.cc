@@ -289,6 +289,19 @@ TEST_F(OpenAiBackendTest, WrongContentType) {
   EXPECT_THAT(t.status().message(), HasSubstr("text/html"));
 }
 
+// A body over --backend-max-response-bytes (1 MiB) is cut off, not read
+// into memory, and not asked for again.
+TEST_F(OpenAiBackendTest, HugeAnswerBodyIsRefusedNotRead) {
+  server_.SetMode(Mode::kHugeBody);
+  auto b = Make(true);
+  auto t = Ask(*b, "chat-letter");
+  ASSERT_FALSE(t.ok());
+  EXPECT_EQ(t.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_THAT(t.status().message(), HasSubstr("--backend-max-response-bytes"));
+  EXPECT_THAT(t.status().message(), HasSubstr("1048576"));
+  EXPECT_EQ(server_.requests(), 1);
+}
+
 TEST_F(OpenAiBackendTest, AnswerWithoutLettersIsAnErrorQuotingIt) {
   server_.SetMode(Mode::kNoLetters);
   auto b = Make(true);

@@ -189,6 +189,9 @@ void FakeOpenAiServer::Handle(const std::string& path, const std::string& body, 
       *content_type = "text/html";
       *out = "<html><body>Welcome to nginx!</body></html>";
       return;
+    case Mode::kHugeBody:
+      *out = "{\"padding\": \"" + std::string(size_t{2} << 20, 'x') + "\"}";
+      return;
     default:
       break;
   }

@@ -35,6 +35,7 @@ class FakeOpenAiServer {
     kNoLogprobs,       // 200, an answer without logprobs
     kWrongContentType, // 200, text/html
     kNoLetters,        // 200, top logprobs without any answer letter
+    kHugeBody,         // 200, application/json, a 2 MiB body
   };
 
   FakeOpenAiServer();
