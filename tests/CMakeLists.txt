@@ -27,6 +27,7 @@ add_subdirectory(services/gate)
 add_subdirectory(services/llm)
 add_subdirectory(services/autoencoder)
 add_subdirectory(services/orchestrator)
+add_subdirectory(tools/grace/client)
 add_subdirectory(integration)
 add_subdirectory(deploy)
 # What each binary links, read from the generated build files.

@@ -20,17 +20,19 @@ namespace {
 struct BatchArgs {
   std::string in, out, orchestrator, only, summary_json;
   int concurrency = 4, batch_size = 64, deadline_ms = 30000, max_attempts = 5, limit = 0;
-  bool no_explanations = false, quiet = false;
+  bool no_explanations = false, quiet = false, allow_changed_input = false;
 };
 
 Status RunBatchCommand(const BatchArgs& a) {
   GRACE_ASSIGN_OR_RETURN(client::SceneFile file, client::ReadSceneFile(a.in));
   std::vector<grace::v1::AssessRequest> requests = std::move(file.requests);
+  std::vector<client::RejectedScene> rejected = std::move(file.rejected);
   if (!a.only.empty()) {
     auto ids = client::ReadSceneIds(a.only);
     if (!ids.ok()) return ids.status().WithContext("--only");
     const std::unordered_set<std::string> keep(ids->begin(), ids->end());
     std::erase_if(requests, [&](const auto& r) { return !keep.count(r.scene().scene_id()); });
+    std::erase_if(rejected, [&](const auto& r) { return !keep.count(r.scene_id); });
   }
   if (a.no_explanations) {
     for (auto& r : requests) r.clear_explanation();
@@ -49,7 +51,12 @@ Status RunBatchCommand(const BatchArgs& a) {
   o.deadline_ms = a.deadline_ms;
   o.max_attempts = a.max_attempts;
   o.progress = !a.quiet;
-  GRACE_ASSIGN_OR_RETURN(const client::BatchSummary summary, client::RunBatch(requests, o));
+  if (!rejected.empty()) {
+    std::cerr << fmt::format("{}: {} scenes cannot be sent (error records), e.g. {}\n", a.in, rejected.size(),
+                             rejected.front().message);
+  }
+  GRACE_RETURN_IF_ERROR(client::CheckInputUnchanged(a.in, a.out, a.allow_changed_input));
+  GRACE_ASSIGN_OR_RETURN(const client::BatchSummary summary, client::RunBatch(requests, o, rejected));
   std::cout << summary.ToText();
   std::cout << "records: " << a.out << "\n";
   if (!a.summary_json.empty()) {
@@ -86,6 +93,8 @@ void RegisterBatch(CLI::App& root) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--limit", args->limit, "At most this many scenes (0 = all)");
   cmd->add_flag("--no-explanations", args->no_explanations, "Drop explanations from the input");
+  cmd->add_flag("--allow-changed-input", args->allow_changed_input,
+                "Resume even though --in changed since --out was started (refused otherwise)");
   cmd->add_option("--summary-json", args->summary_json, "Also write the summary as JSON here");
   cmd->add_flag("--quiet", args->quiet, "No progress bar");
   cmd->callback([args] { client::RunReportingFailure([&] { return RunBatchCommand(*args); }); });

@@ -249,6 +249,9 @@ TEST_F(AeServiceTest, HotReloadSwapsTheModelWithoutAFailedCall) {
   // A broken file: the reload fails and the old model keeps serving.
   { std::ofstream(path_) << "{not json"; }
   EXPECT_FALSE(service_->Load().ok());
+  // A file with a wrong type (it threw out of the reload before).
+  { std::ofstream(path_) << "{\"format\": 3}"; }
+  EXPECT_FALSE(service_->Load().ok());
   const int at_bad = calls;
   while (calls < at_bad + 20) std::this_thread::sleep_for(1ms);
   stop = true;
@@ -265,7 +268,7 @@ TEST_F(AeServiceTest, HotReloadSwapsTheModelWithoutAFailedCall) {
   EXPECT_EQ(info.details().at("dataset_kind"), "manners-db");
   const std::string metrics =
       testing::HttpGet("http://127.0.0.1:" + std::to_string(server_->metrics_port()) + "/metrics");
-  EXPECT_NE(metrics.find("grace_model_reload_total{result=\"error\",service=\"autoencoder\"} 1"), std::string::npos)
+  EXPECT_NE(metrics.find("grace_model_reload_total{result=\"error\",service=\"autoencoder\"} 2"), std::string::npos)
       << metrics;
   EXPECT_NE(metrics.find("grace_model_reload_total{result=\"ok\",service=\"autoencoder\"} 2"), std::string::npos);
   EXPECT_NE(metrics.find("grace_model_info{model=\"ae-two\",service=\"autoencoder\"} 1"), std::string::npos);
@@ -275,15 +278,22 @@ TEST(AeBinary, BadArtifactExitsWithCode2) {
   const std::string binary = std::string(GRACE_BINARY_DIR) + "/services/autoencoder/grace-autoencoder";
   if (!std::filesystem::exists(binary)) GTEST_SKIP() << binary << " not built";
   const std::string dir = testing::TempDir("grace-autoencoder-bin");
-  { std::ofstream(dir + "/bad.json") << "{\"format\": \"something else\"}"; }
-  const std::string cmd = binary + " --model " + dir + "/bad.json --listen 127.0.0.1:0 --metrics-listen 127.0.0.1:0 " +
-                          "--log-level error 2>" + dir + "/err.txt";
-  const int rc = std::system(cmd.c_str());
-  ASSERT_TRUE(WIFEXITED(rc));
-  EXPECT_EQ(WEXITSTATUS(rc), 2);
-  std::ifstream err(dir + "/err.txt");
-  const std::string text((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
-  EXPECT_NE(text.find("bad.json"), std::string::npos) << text;
+  // The last two threw nlohmann::json::type_error: exit 134 (abort).
+  for (const std::string content : {std::string("{\"format\": \"something else\"}"), std::string("{\"format\": 3}"),
+                                    std::string("{\"format\": \"grace.autoencoder\", \"version\": 1, "
+                                                "\"dataset_kind\": \"manners-db\", \"architecture\": "
+                                                "{\"slots\": \"8\"}}")}) {
+    { std::ofstream(dir + "/bad.json") << content; }
+    const std::string cmd = binary + " --model " + dir +
+                            "/bad.json --listen 127.0.0.1:0 --metrics-listen 127.0.0.1:0 " + "--log-level error 2>" +
+                            dir + "/err.txt";
+    const int rc = std::system(cmd.c_str());
+    ASSERT_TRUE(WIFEXITED(rc)) << content;
+    EXPECT_EQ(WEXITSTATUS(rc), 2) << content;
+    std::ifstream err(dir + "/err.txt");
+    const std::string text((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("bad.json"), std::string::npos) << text;
+  }
   std::filesystem::remove_all(dir);
 }
 

@@ -12,7 +12,9 @@
 #include <thread>
 #include <unordered_set>
 
+#include "common/data/csv/csv.h"
 #include "common/rpc/channel.h"
+#include "common/security/digest.h"
 #include "common/rpc/metrics.h"
 #include "grace/v1/orchestrator.grpc.pb.h"
 #include "tools/grace/client/records.h"
@@ -32,7 +34,9 @@ class RecordSink {
       : out_(out), summary_(summary), progress_(progress) {}
 
   void Write(const json& record) {
-    const std::string line = record.dump() + "\n";
+    // replace: a message quoting a non-UTF-8 input byte must not make dump
+    // throw (it used to end the run with std::terminate).
+    const std::string line = record.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
     std::lock_guard<std::mutex> lock(mu_);
     std::fwrite(line.data(), 1, line.size(), out_);
     // Flushed per record: a crash loses at most the record being written.
@@ -150,7 +154,7 @@ bool IsTransient(int code) {
          code == grpc::StatusCode::ABORTED || code == grpc::StatusCode::DEADLINE_EXCEEDED;
 }
 
-StatusOr<std::vector<std::string>> CompletedSceneIds(const std::string& path) {
+StatusOr<std::vector<std::string>> ResumeOutput(const std::string& path, const std::vector<std::string>& retry_ids) {
   std::vector<std::string> ids;
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return ids;
@@ -160,6 +164,7 @@ StatusOr<std::vector<std::string>> CompletedSceneIds(const std::string& path) {
     if (!in) return NotFound("cannot read output " + path);
     content.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
+  bool rewrite = false;
   if (!content.empty() && content.back() != '\n') {
     const auto keep = content.rfind('\n');
     const size_t size = keep == std::string::npos ? 0 : keep + 1;
@@ -169,35 +174,117 @@ StatusOr<std::vector<std::string>> CompletedSceneIds(const std::string& path) {
     if (ec) return Internal("cannot truncate " + path + ": " + ec.message());
     content.resize(size);
   }
+  // First pass: which scenes have a good record.
+  struct Line {
+    std::string_view text;
+    std::string scene_id;
+    bool record = false, good = false;
+  };
+  std::vector<Line> lines;
+  std::unordered_set<std::string> good;
   size_t start = 0;
   int line_no = 0;
   while (start < content.size()) {
     const size_t end = content.find('\n', start);
-    const std::string_view line(content.data() + start, end - start);
+    Line l;
+    l.text = std::string_view(content.data() + start, end - start + 1);  // with its newline
     start = end + 1;
     ++line_no;
-    if (line.empty()) continue;
-    json j = json::parse(line, nullptr, false);
-    if (j.is_discarded() || !j.is_object() || !j.contains("scene_id")) {
-      spdlog::warn("{}:{}: not a batch record, ignored", path, line_no);
-      continue;
+    const std::string_view body = l.text.substr(0, l.text.size() - 1);
+    if (!body.empty()) {
+      json j = json::parse(body, nullptr, false);
+      if (j.is_discarded() || !j.is_object() || !j.contains("scene_id") || !j["scene_id"].is_string()) {
+        spdlog::warn("{}:{}: not a batch record, ignored", path, line_no);
+      } else {
+        l.record = true;
+        l.scene_id = j["scene_id"].get<std::string>();
+        l.good = !j.contains("error") || j["error"].is_null();
+        if (l.good) good.insert(l.scene_id);
+      }
     }
-    if (j.contains("error") && !j["error"].is_null()) continue;  // failed: try again
-    ids.push_back(j["scene_id"].get<std::string>());
+    lines.push_back(std::move(l));
+  }
+  // Second pass: keep one good record per scene; drop the error records of
+  // scenes asked again now or already answered.
+  const std::unordered_set<std::string> retry(retry_ids.begin(), retry_ids.end());
+  std::unordered_set<std::string> written;
+  std::string kept;
+  kept.reserve(content.size());
+  int64_t dropped = 0;
+  for (const Line& l : lines) {
+    bool keep = true;
+    if (l.record && l.good) {
+      keep = written.insert(l.scene_id).second;
+      if (keep) ids.push_back(l.scene_id);
+    } else if (l.record) {
+      keep = !good.count(l.scene_id) && !retry.count(l.scene_id);
+    }
+    if (keep) {
+      kept.append(l.text);
+    } else {
+      ++dropped;
+      rewrite = true;
+    }
+  }
+  if (rewrite) {
+    const std::string tmp = path + ".resume.tmp";
+    {
+      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+      out << kept;
+      out.flush();
+      if (!out) return Internal("cannot write " + tmp + " while compacting " + path);
+    }
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) return Internal("cannot replace " + path + ": " + ec.message());
+    spdlog::info("{}: dropped {} records superseded by this run (failed scenes asked again, duplicates)", path,
+                 dropped);
   }
   return ids;
 }
 
-StatusOr<BatchSummary> RunBatch(const std::vector<grace::v1::AssessRequest>& requests, const BatchOptions& options) {
+Status CheckInputUnchanged(const std::string& in_path, const std::string& out_path, bool allow_changed) {
+  GRACE_ASSIGN_OR_RETURN(const std::string content, data::ReadFileToString(in_path));
+  const std::string digest = security::Sha256Hex(content);
+  const std::string sidecar = out_path + ".input";
+  std::error_code ec;
+  const bool resuming = std::filesystem::exists(out_path, ec) && std::filesystem::file_size(out_path, ec) > 0;
+  if (resuming && std::filesystem::exists(sidecar, ec)) {
+    std::ifstream in(sidecar);
+    json j = json::parse(in, nullptr, false);
+    const std::string before = j.is_object() && j.contains("sha256") && j["sha256"].is_string() ? j["sha256"].get<std::string>() : "";
+    if (before != digest && !allow_changed) {
+      return FailedPrecondition("--in " + in_path + " changed since --out " + out_path +
+                                " was started (sha256 " + before.substr(0, 12) + "... then, " + digest.substr(0, 12) +
+                                "... now): its records would mix two inputs; use a new --out, or pass "
+                                "--allow-changed-input to resume anyway");
+    }
+  }
+  const std::string tmp = sidecar + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << json{{"input", in_path}, {"sha256", digest}, {"bytes", content.size()}}.dump() << "\n";
+    if (!out) return Internal("cannot write " + tmp);
+  }
+  std::filesystem::rename(tmp, sidecar, ec);
+  if (ec) return Internal("cannot write " + sidecar + ": " + ec.message());
+  return Status::Ok();
+}
+
+StatusOr<BatchSummary> RunBatch(const std::vector<grace::v1::AssessRequest>& requests, const BatchOptions& options,
+                                const std::vector<RejectedScene>& rejected) {
   if (options.concurrency < 1) return InvalidArgument("--concurrency must be at least 1");
   if (options.batch_size < 1) return InvalidArgument("--batch-size must be at least 1");
   auto channel = rpc::MakeChannel(options.orchestrator, "grace.v1.OrchestratorService");
   if (!channel.ok()) return channel.status().WithContext("--orchestrator");
-  GRACE_ASSIGN_OR_RETURN(const std::vector<std::string> done_ids, CompletedSceneIds(options.out_path));
+  std::vector<std::string> input_ids;
+  input_ids.reserve(requests.size() + rejected.size());
+  for (const auto& r : requests) input_ids.push_back(r.scene().scene_id());
+  for (const auto& r : rejected) input_ids.push_back(r.scene_id);
+  GRACE_ASSIGN_OR_RETURN(const std::vector<std::string> done_ids, ResumeOutput(options.out_path, input_ids));
   const std::unordered_set<std::string> done(done_ids.begin(), done_ids.end());
 
   BatchSummary summary;
-  summary.scenes_total = static_cast<int64_t>(requests.size());
+  summary.scenes_total = static_cast<int64_t>(requests.size() + rejected.size());
   std::vector<const grace::v1::AssessRequest*> todo;
   for (const auto& r : requests) {
     if (done.count(r.scene().scene_id())) {
@@ -214,8 +301,15 @@ StatusOr<BatchSummary> RunBatch(const std::vector<grace::v1::AssessRequest>& req
   }
 
   std::unique_ptr<cli::Progress> progress;
-  if (options.progress) progress = std::make_unique<cli::Progress>("assess", static_cast<int64_t>(todo.size()));
+  if (options.progress) progress = std::make_unique<cli::Progress>("assess", static_cast<int64_t>(todo.size() + rejected.size()));
   RecordSink sink(out, &summary, progress.get());
+  for (const auto& r : rejected) {
+    if (done.count(r.scene_id)) {
+      ++summary.skipped_done;
+      continue;
+    }
+    sink.Write(ErrorRecord(r.scene_id, grpc::StatusCode::INVALID_ARGUMENT, r.message));
+  }
   const size_t chunk_size = static_cast<size_t>(options.batch_size);
   std::atomic<size_t> next{0};
   const auto start = Clock::now();

@@ -13,6 +13,7 @@
 
 #include "common/core/status.h"
 #include "grace/v1/orchestrator.pb.h"
+#include "tools/grace/client/scene_file.h"
 
 namespace grace::client {
 
@@ -43,16 +44,30 @@ struct BatchSummary {
   std::string ToText() const;
 };
 
-// Scene ids that already have a record without error in `out_path` (missing
-// file = none). A torn last line (a crash while writing) is cut off so the
-// file stays valid JSONL.
-StatusOr<std::vector<std::string>> CompletedSceneIds(const std::string& out_path);
+// Makes `out_path` ready to resume and returns the scene ids that already
+// have a record without error (missing file = none). A torn last line (a
+// crash while writing) is cut off so the file stays valid JSONL. Records
+// keyed by scene id: for a scene in `retry_ids` that has no good record, its
+// error records are dropped (it is asked again and gets one new record), and
+// a second good record of a scene is dropped, so the file ends with exactly
+// one record per scene. The file is rewritten (temp file + rename) only when
+// something was dropped.
+StatusOr<std::vector<std::string>> ResumeOutput(const std::string& out_path,
+                                                const std::vector<std::string>& retry_ids);
 
-// Runs every request whose scene id is not yet completed in the output.
-// Fails (without writing) only when the output cannot be opened or the
-// orchestrator address is malformed; per-scene failures are error records
-// and counted in the summary.
-StatusOr<BatchSummary> RunBatch(const std::vector<grace::v1::AssessRequest>& requests, const BatchOptions& options);
+// The input file's fingerprint kept next to the output (`<out>.input`), so a
+// resumed run notices that --in changed since the output was started (its
+// records would then mix two inputs): FAILED_PRECONDITION naming both unless
+// allow_changed (then the fingerprint is replaced).
+Status CheckInputUnchanged(const std::string& in_path, const std::string& out_path, bool allow_changed);
+
+// Runs every request whose scene id is not yet completed in the output, and
+// writes an INVALID_ARGUMENT error record for each rejected scene (one that
+// could not be read into a request). Fails (without writing) only when the
+// output cannot be opened or the orchestrator address is malformed;
+// per-scene failures are error records and counted in the summary.
+StatusOr<BatchSummary> RunBatch(const std::vector<grace::v1::AssessRequest>& requests, const BatchOptions& options,
+                                const std::vector<RejectedScene>& rejected = {});
 
 // Transient codes worth another attempt: UNAVAILABLE, RESOURCE_EXHAUSTED,
 // ABORTED, DEADLINE_EXCEEDED (a replica that died with the call).

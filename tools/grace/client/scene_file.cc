@@ -13,6 +13,7 @@
 #include "common/api/convert.h"
 #include "common/core/explanation.h"
 #include "common/core/schema.h"
+#include "common/core/utf8.h"
 #include "common/data/csv/csv.h"
 
 namespace grace::client {
@@ -70,9 +71,15 @@ StatusOr<core::Robot> RobotFromText(std::string_view text, std::string_view wher
   return r;
 }
 
+StatusOr<grace::v1::AssessRequest> CsvRowRequest(
+    const data::CsvTable& table, const data::CsvRecord& row, int id_col,
+    const std::array<int, core::kSceneFeatureCount>& feature_cols, std::optional<int> robot_col,
+    std::optional<int> text_col, const std::array<std::optional<int>, core::kCategoryCount>& label_cols,
+    bool any_label);
+
 StatusOr<SceneFile> ReadCsvScenes(const std::string& path) {
   GRACE_ASSIGN_OR_RETURN(const auto table, data::ReadCsvFile(path));
-  SceneFile out{path, "csv", {}, 0, 0};
+  SceneFile out{path, "csv", {}, {}, 0, 0};
   auto id_col = FirstColumn(table, kIdColumns);
   if (!id_col) return InvalidArgument(path + ": no scene id column (Stamp, scene_id, stamp_id or id)");
   std::array<int, core::kSceneFeatureCount> feature_cols{};
@@ -103,6 +110,30 @@ StatusOr<SceneFile> ReadCsvScenes(const std::string& path) {
       ++out.duplicates;
       continue;
     }
+    // This row's scene fails alone from here on (an error record), the rest
+    // of the file goes on.
+    StatusOr<grace::v1::AssessRequest> req = CsvRowRequest(table, row, *id_col, feature_cols, robot_col, text_col,
+                                                           label_cols, any_label);
+    if (!req.ok()) {
+      out.rejected.push_back({core::EscapeInvalidUtf8(id), req.status().message()});
+      continue;
+    }
+    out.requests.push_back(std::move(*req));
+  }
+  return out;
+}
+
+StatusOr<grace::v1::AssessRequest> CsvRowRequest(
+    const data::CsvTable& table, const data::CsvRecord& row, int id_col,
+    const std::array<int, core::kSceneFeatureCount>& feature_cols, std::optional<int> robot_col,
+    std::optional<int> text_col, const std::array<std::optional<int>, core::kCategoryCount>& label_cols,
+    bool any_label) {
+  const std::string& id = row.fields[id_col];
+  if (!core::IsValidUtf8(id)) {
+    return InvalidArgument(table.Where(row, id_col) + ": scene id '" + core::EscapeInvalidUtf8(id) +
+                           "' is not valid UTF-8");
+  }
+  {
     grace::v1::AssessRequest req;
     auto* scene = req.mutable_scene();
     scene->set_scene_id(id);
@@ -113,7 +144,7 @@ StatusOr<SceneFile> ReadCsvScenes(const std::string& path) {
     }
     for (int i = 0; i < core::kSceneFeatureCount; ++i) {
       // NaN and out-of-range values are the server's to reject (the batch
-      // records them as per-scene errors); only non-numbers stop the read.
+      // records them as per-scene errors); a non-number is rejected here.
       auto v = data::ParseDouble(row.fields[feature_cols[i]]);
       if (!v) return table.CellError(row, feature_cols[i], "is not a number");
       scene->add_features(*v);
@@ -129,11 +160,13 @@ StatusOr<SceneFile> ReadCsvScenes(const std::string& path) {
       if (given) SetLabels(labels, req.mutable_explanation());
     }
     if (text_col && !row.fields[*text_col].empty() && req.explanation().labels_size() == 0) {
+      if (!core::IsValidUtf8(row.fields[*text_col])) {
+        return InvalidArgument(table.Where(row, *text_col) + ": explanation text is not valid UTF-8");
+      }
       req.mutable_explanation()->set_text(row.fields[*text_col]);
     }
-    out.requests.push_back(std::move(req));
+    return req;
   }
-  return out;
 }
 
 StatusOr<core::Labels> LabelsFromJson(const json& j, const std::string& where) {
@@ -160,9 +193,37 @@ StatusOr<core::Labels> LabelsFromJson(const json& j, const std::string& where) {
   return InvalidArgument(where + ".labels must be an array of 7 numbers or an object by category");
 }
 
+// The scene id a JSONL object names (as AssessRequestFromJson reads it), or
+// "" when it names none.
+std::string SceneIdOf(const json& j) {
+  if (!j.is_object()) return "";
+  if (j.contains("scene") && j["scene"].is_object() && j["scene"].contains("scene_id") &&
+      j["scene"]["scene_id"].is_string()) {
+    return j["scene"]["scene_id"].get<std::string>();
+  }
+  for (const char* key : {"scene_id", "id", "stamp", "Stamp"}) {
+    if (j.contains(key)) return j[key].is_string() ? j[key].get<std::string>() : j[key].dump();
+  }
+  return "";
+}
+
 }  // namespace
 
+// AssessRequestFromJson without its exception backstop.
+StatusOr<grace::v1::AssessRequest> AssessRequestFromJsonChecked(const json& j, std::string_view where_view);
+
 StatusOr<grace::v1::AssessRequest> AssessRequestFromJson(const json& j, std::string_view where_view) {
+  // The checks below name the field; the catch is the backstop for a type
+  // they miss (nlohmann's get<> throws type_error, which used to end
+  // `grace batch` with std::terminate).
+  try {
+    return AssessRequestFromJsonChecked(j, where_view);
+  } catch (const json::exception& e) {
+    return InvalidArgument(std::string(where_view) + ": " + e.what());
+  }
+}
+
+StatusOr<grace::v1::AssessRequest> AssessRequestFromJsonChecked(const json& j, std::string_view where_view) {
   const std::string where(where_view);
   if (!j.is_object()) return InvalidArgument(where + ": expected a JSON object");
   grace::v1::AssessRequest req;
@@ -225,10 +286,15 @@ StatusOr<grace::v1::AssessRequest> AssessRequestFromJson(const json& j, std::str
     SetLabels(given, req.mutable_explanation());
   }
   std::string text;
+  if (j.contains("explanation_text") && !j["explanation_text"].is_string() && !j["explanation_text"].is_null()) {
+    return InvalidArgument(where + ".explanation_text is " + j["explanation_text"].type_name() + ", expected a string");
+  }
   if (j.contains("explanation_text") && j["explanation_text"].is_string()) text = j["explanation_text"];
   if (j.contains("explanation") && j["explanation"].is_string()) text = j["explanation"];
   if (j.contains("explanation") && j["explanation"].is_object() && j["explanation"].contains("text")) {
-    text = j["explanation"]["text"].get<std::string>();
+    const json& t = j["explanation"]["text"];
+    if (!t.is_string() && !t.is_null()) return InvalidArgument(where + ".explanation.text is " + t.type_name() + ", expected a string");
+    if (t.is_string()) text = t.get<std::string>();
   }
   if (!text.empty() && req.explanation().labels_size() == 0) req.mutable_explanation()->set_text(text);
   if (j.contains("actions") && j["actions"].is_array()) {
@@ -247,7 +313,7 @@ StatusOr<SceneFile> ReadSceneFile(const std::string& path) {
   }
   std::ifstream in(path);
   if (!in) return NotFound("cannot open scene file " + path);
-  SceneFile out{path, "jsonl", {}, 0, 0};
+  SceneFile out{path, "jsonl", {}, {}, 0, 0};
   std::unordered_set<std::string> seen;
   std::string line;
   int line_no = 0;
@@ -255,15 +321,28 @@ StatusOr<SceneFile> ReadSceneFile(const std::string& path) {
     ++line_no;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     const std::string where = path + ":" + std::to_string(line_no);
-    json j = json::parse(line, nullptr, /*allow_exceptions=*/false);
+    // nlohmann refuses invalid UTF-8 anywhere in the line; with the bad
+    // bytes escaped the line still names its scene, which then gets an
+    // error record instead of ending the whole file.
+    const bool utf8 = core::IsValidUtf8(line);
+    json j = json::parse(utf8 ? line : core::EscapeInvalidUtf8(line, "\\\\x"), nullptr, /*allow_exceptions=*/false);
     if (j.is_discarded()) return InvalidArgument(where + ": not valid JSON");
     ++out.rows;
-    GRACE_ASSIGN_OR_RETURN(grace::v1::AssessRequest req, AssessRequestFromJson(j, where));
-    if (!seen.insert(req.scene().scene_id()).second) {
+    const std::string id = SceneIdOf(j);
+    StatusOr<grace::v1::AssessRequest> req =
+        utf8 ? AssessRequestFromJson(j, where)
+             : StatusOr<grace::v1::AssessRequest>(InvalidArgument(
+                   where + ": not valid UTF-8 (bad bytes shown as \\xNN): scene id '" + id + "'"));
+    if (!req.ok() && id.empty()) return req.status();  // nothing to key an error record by
+    if (!seen.insert(req.ok() ? req->scene().scene_id() : id).second) {
       ++out.duplicates;
       continue;
     }
-    out.requests.push_back(std::move(req));
+    if (!req.ok()) {
+      out.rejected.push_back({id, req.status().message()});
+      continue;
+    }
+    out.requests.push_back(std::move(*req));
   }
   return out;
 }

@@ -16,17 +16,28 @@
 
 namespace grace::client {
 
+// A scene of the file that cannot be sent (its id or a field is not valid
+// UTF-8, a field has the wrong type): `grace batch` writes an error record
+// for it instead of stopping the whole file.
+struct RejectedScene {
+  std::string scene_id;  // invalid bytes written as \xNN (core::EscapeInvalidUtf8)
+  std::string message;   // names file, line and field
+};
+
 struct SceneFile {
   std::string path;
   std::string format;  // "csv" or "jsonl"
   // One request per distinct scene id, in order of first appearance.
   std::vector<grace::v1::AssessRequest> requests;
+  std::vector<RejectedScene> rejected;
   int rows = 0;        // data rows / lines read
   int duplicates = 0;  // rows that repeated a scene id already read
 };
 
 // Detects the format by extension (.jsonl/.ndjson/.json = JSONL, else CSV).
-// Errors are INVALID_ARGUMENT naming file, line and column or field.
+// Errors are INVALID_ARGUMENT naming file, line and column or field. A row
+// whose scene id is known but which cannot become a request is in rejected;
+// one without an id (not JSON, no id column value) fails the read.
 StatusOr<SceneFile> ReadSceneFile(const std::string& path);
 
 // One JSON object as an AssessRequest. Accepted forms:

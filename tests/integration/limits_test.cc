@@ -1,0 +1,161 @@
+// The limits of issue 13 against a real grace-orchestrator process: the
+// probe that took 1.48 GB (3,000,000 empty requests in one AssessBatch) gets
+// a fast, clear error with the process staying small; oversized fields are
+// INVALID_ARGUMENT naming the field, the limit and its flag before any
+// backend call; --max-inflight refuses at once instead of queueing.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+#include "tests/integration/test_support.h"
+#include "tools/grace/client/process.h"
+#include "tools/grace/client/stack.h"
+
+namespace grace::itest {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using namespace std::chrono_literals;
+
+// An orchestrator whose backends are wherever `backend` points (nothing
+// listening, by default: the limits act before any backend call).
+StatusOr<std::unique_ptr<client::ServiceProcess>> StartOrchestrator(const std::string& dir,
+                                                                    std::vector<std::string> extra = {},
+                                                                    const std::string& backend = "127.0.0.1:1") {
+  client::ProcessSpec spec;
+  spec.name = "orchestrator-limits";
+  spec.binary = client::ServiceBinary(BinDir(), "orchestrator");
+  spec.args = {"--listen", "127.0.0.1:0", "--metrics-listen", "127.0.0.1:0", "--gate", backend, "--llm", backend,
+               "--autoencoder", backend, "--backend-timeout-ms", "2000"};
+  spec.args.insert(spec.args.end(), extra.begin(), extra.end());
+  spec.port_file = dir + "/orchestrator.port.json";
+  spec.log_file = dir + "/orchestrator.log";
+  return client::ServiceProcess::Start(spec);
+}
+
+grace::v1::AssessRequest SceneRequest(const std::string& id) {
+  grace::v1::AssessRequest r;
+  auto* s = r.mutable_scene();
+  s->set_scene_id(id);
+  const double f[29] = {1, 0, 2, 2, 1, 2, 0, 1, 1, 1.5, 50, 50, 90, 1000, 1000, 180, 1, 0, 0, 1, 0, 0, 0, 50, 0, 50, 0, 0, 2};
+  for (double v : f) s->add_features(v);
+  return r;
+}
+
+TEST(Limits, ThreeMillionEmptyRequestsFailFastAndTheProcessStaysSmall) {
+  if (!std::filesystem::exists(client::ServiceBinary(BinDir(), "orchestrator"))) GTEST_SKIP() << "not built";
+  const std::string dir = TestDir("limits-probe");
+  auto orch = StartOrchestrator(dir);
+  ASSERT_TRUE(orch.ok()) << orch.status().ToString();
+  auto stub = OrchestratorStub((*orch)->address());
+  grace::v1::AssessBatchRequest probe;
+  for (int i = 0; i < 3000000; ++i) probe.add_requests();
+  ASSERT_GT(probe.ByteSizeLong(), 4u << 20);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + 10s);
+  grace::v1::AssessBatchResponse resp;
+  const auto begin = Clock::now();
+  const grpc::Status s = stub->AssessBatch(&ctx, probe, &resp);
+  const auto took = Clock::now() - begin;
+  EXPECT_TRUE(s.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED ||
+              s.error_code() == grpc::StatusCode::INVALID_ARGUMENT)
+      << s.error_code() << " " << s.error_message();
+  EXPECT_LT(took, 1s) << std::chrono::duration<double>(took).count() << " s";
+  const int64_t rss = client::ResidentBytes((*orch)->pid());
+  EXPECT_GT(rss, 0);
+  EXPECT_LT(rss, 100 << 20) << "orchestrator RSS " << rss / (1 << 20) << " MiB";
+  std::cout << "probe: " << s.error_code() << " after " << std::chrono::duration<double, std::milli>(took).count()
+            << " ms, orchestrator RSS " << rss / 1024 << " KiB: " << s.error_message() << "\n";
+
+  // Under the size limit but over --max-batch-items: INVALID_ARGUMENT naming it.
+  grace::v1::AssessBatchRequest many;
+  for (int i = 0; i < 10001; ++i) many.add_requests();
+  grpc::ClientContext ctx2;
+  const grpc::Status s2 = stub->AssessBatch(&ctx2, many, &resp);
+  EXPECT_EQ(s2.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(s2.error_message().find("--max-batch-items"), std::string::npos) << s2.error_message();
+  EXPECT_NE(s2.error_message().find("10001"), std::string::npos) << s2.error_message();
+  (*orch)->Terminate();
+}
+
+TEST(Limits, OversizedSceneIdAndExplanationAreRefusedNamingFieldAndFlag) {
+  if (!std::filesystem::exists(client::ServiceBinary(BinDir(), "orchestrator"))) GTEST_SKIP() << "not built";
+  const std::string dir = TestDir("limits-fields");
+  auto orch = StartOrchestrator(dir);
+  ASSERT_TRUE(orch.ok()) << orch.status().ToString();
+  auto stub = OrchestratorStub((*orch)->address());
+  auto assess = [&](const grace::v1::AssessRequest& r) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + 5s);
+    grace::v1::AssessResponse resp;
+    return stub->Assess(&ctx, r, &resp);
+  };
+  const grpc::Status long_id = assess(SceneRequest(std::string(257, 'a')));
+  EXPECT_EQ(long_id.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(long_id.error_message().find("scene.scene_id is 257 bytes; at most 256 (--max-scene-id-bytes"),
+            std::string::npos)
+      << long_id.error_message();
+  // At the limit the request passes validation (and fails at the missing backends).
+  const grpc::Status ok_id = assess(SceneRequest(std::string(256, 'a')));
+  EXPECT_EQ(ok_id.error_message().find("--max-scene-id-bytes"), std::string::npos) << ok_id.error_message();
+
+  auto with_text = [](size_t chars) {
+    grace::v1::AssessRequest r = SceneRequest("t");
+    std::string text;
+    for (size_t i = 0; i < chars; ++i) text += "\xC3\xA9";  // é: two bytes, one character
+    r.mutable_explanation()->set_text(text);
+    return r;
+  };
+  const grpc::Status long_text = assess(with_text(4001));
+  EXPECT_EQ(long_text.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(long_text.error_message().find("explanation.text is 4001 characters; at most 4000 (--max-explanation-chars"),
+            std::string::npos)
+      << long_text.error_message();
+  const grpc::Status ok_text = assess(with_text(4000));
+  EXPECT_EQ(ok_text.error_message().find("--max-explanation-chars"), std::string::npos) << ok_text.error_message();
+  (*orch)->Terminate();
+}
+
+TEST(Limits, MaxInflightRefusesAtOnceBeyondTheLimit) {
+  if (!std::filesystem::exists(client::ServiceBinary(BinDir(), "orchestrator"))) GTEST_SKIP() << "not built";
+  const std::string dir = TestDir("limits-inflight");
+  FakeLlm slow(800ms);  // holds each admitted call ~800 ms
+  auto orch = StartOrchestrator(dir, {"--max-inflight", "2"}, slow.address());
+  ASSERT_TRUE(orch.ok()) << orch.status().ToString();
+  auto stub = OrchestratorStub((*orch)->address());
+  constexpr int kCalls = 8;
+  std::vector<grpc::Status> results(kCalls);
+  std::vector<double> ms(kCalls);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kCalls; ++i) {
+    threads.emplace_back([&, i] {
+      grpc::ClientContext ctx;
+      ctx.set_deadline(std::chrono::system_clock::now() + 10s);
+      grace::v1::AssessResponse resp;
+      const auto begin = Clock::now();
+      results[i] = stub->Assess(&ctx, SceneRequest("m" + std::to_string(i)), &resp);
+      ms[i] = std::chrono::duration<double, std::milli>(Clock::now() - begin).count();
+    });
+    if (i == 1) {
+      // The first two are in flight before the rest arrive.
+      const auto until = Clock::now() + 5s;
+      while (slow.calls() < 2 && Clock::now() < until) std::this_thread::sleep_for(1ms);
+    }
+  }
+  for (auto& t : threads) t.join();
+  int refused = 0;
+  for (int i = 0; i < kCalls; ++i) {
+    if (results[i].error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
+      ++refused;
+      EXPECT_NE(results[i].error_message().find("--max-inflight"), std::string::npos) << results[i].error_message();
+      EXPECT_LT(ms[i], 300) << "a refusal must be at once, not after a queue";
+    }
+  }
+  EXPECT_EQ(refused, kCalls - 2);
+  (*orch)->Terminate();
+}
+
+}  // namespace
+}  // namespace grace::itest
