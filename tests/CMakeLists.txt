@@ -16,7 +16,7 @@ function(grace_add_test name)
 endfunction()
 
 grace_add_test(core_test SOURCES common/core/schema_test.cc common/core/explanation_test.cc
-               common/core/slot_scores_test.cc LIBS grace_core)
+               common/core/slot_scores_test.cc common/core/utf8_test.cc LIBS grace_core)
 
 add_subdirectory(common/security)
 add_subdirectory(common/data)
@@ -29,6 +29,7 @@ add_subdirectory(services/gate)
 add_subdirectory(services/llm)
 add_subdirectory(services/autoencoder)
 add_subdirectory(services/orchestrator)
+add_subdirectory(tools/grace/client)
 add_subdirectory(integration)
 add_subdirectory(deploy)
 # Corpus replay of the fuzz targets (every build), the libFuzzer binaries

@@ -18,6 +18,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include "common/core/status.h"
+#include "common/rpc/limits.h"
 #include "common/rpc/metrics.h"
 #include "common/rpc/transport_security.h"
 
@@ -30,11 +31,13 @@ struct ServerOptions {
   std::string log_level = "info";
   int shutdown_grace_ms = 10000;  // in-flight calls get this long to finish
   ServerSecurityOptions security{};  // plaintext, no authentication, reflection on by default
+  ServerLimits limits;               // common/rpc/limits.h
 };
 
 // Adds --listen, --metrics-listen (both 127.0.0.1:<default> unless given),
-// --port-file, --log-level, --shutdown-grace-ms and the security flags
-// (AddServerSecurityFlags), each with a GRACE_<FLAG> environment fallback.
+// --port-file, --log-level, --shutdown-grace-ms, the security flags
+// (AddServerSecurityFlags) and the limit flags (AddLimitFlags), each with a
+// GRACE_<FLAG> environment fallback.
 void AddServerFlags(CLI::App& app, ServerOptions& options, int default_port, int default_metrics_port);
 
 // Blocks SIGTERM, SIGINT and SIGHUP in the calling thread and every thread it
@@ -51,6 +54,10 @@ class Server {
   ~Server();
 
   Metrics& metrics() { return *metrics_; }
+  const ServerLimits& limits() const { return options_.limits; }
+  // --max-inflight, for the adapters to take a token per call.
+  InflightLimiter& inflight() { return inflight_; }
+  CallLimits call_limits() { return {&inflight_, options_.limits.max_batch_items}; }
   // Services must outlive the server.
   void AddService(grpc::Service* service);
   // Called on SIGHUP from the signal thread (reload a model without
@@ -75,6 +82,7 @@ class Server {
   std::string service_;
   ServerOptions options_;
   std::unique_ptr<Metrics> metrics_;
+  InflightLimiter inflight_;
   std::vector<grpc::Service*> services_;
   std::unique_ptr<grpc::Server> server_;
   std::function<void()> reload_;
