@@ -13,3 +13,6 @@ add_executable(grace grace/main.cc ${grace_cmd_sources})
 target_link_libraries(grace PRIVATE grace_cli_support grace_clients grace_data grace_data_llm_results grace_eval
                       grace_ml_gate grace_ml_nn grace_llm grace_rpc grace_security grace_api_convert grace_proto
                       nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)
+# `grace reproduce` draws its figures with this script (matplotlib, /usr/bin/python3).
+set_source_files_properties(grace/cmd_reproduce.cc PROPERTIES COMPILE_DEFINITIONS
+                            "GRACE_REPRODUCE_PLOTS=\"${CMAKE_CURRENT_SOURCE_DIR}/grace/reproduce_plots.py\"")

@@ -140,18 +140,47 @@ std::string_view ActionColumn(Action action) {
   return "";
 }
 
-StatusOr<Action> ParseAction(std::string_view name) {
+namespace {
+
+// Lower case, with spaces and hyphens as underscores: "Carry drinks" and
+// "carry-drinks" read as "carry_drinks".
+std::string ActionNameKey(std::string_view name) {
   std::string n = Lower(name);
+  while (!n.empty() && n.back() == ' ') n.pop_back();
+  while (!n.empty() && n.front() == ' ') n.erase(n.begin());
+  for (char& c : n) {
+    if (c == ' ' || c == '-') c = '_';
+  }
   if (n.rfind("action_", 0) == 0) n = n.substr(7);
+  return n;
+}
+
+}  // namespace
+
+bool IsSharedSlotName(std::string_view name) {
+  const std::string n = ActionNameKey(name);
+  return n == "cleaning_or_starting_conversation" || n == ActionNameKey(ActionColumn(Action::kCleaning));
+}
+
+StatusOr<Action> ParseAction(std::string_view name, std::optional<bool> using_circle) {
+  const std::string n = ActionNameKey(name);
   for (Action a : kActions) {
     if (n == ActionKey(a)) return a;
   }
-  // The shared 8th column cannot be resolved without the scene; the readers
-  // handle it by slot. Other columns map one to one.
-  for (Action a : kActions) {
-    if (a != Action::kCleaning && a != Action::kStartingConversation && name == ActionColumn(a)) return a;
+  if (IsSharedSlotName(name)) {
+    if (using_circle) return *using_circle ? Action::kCleaning : Action::kStartingConversation;
+    return InvalidArgument("action '" + std::string(name) +
+                           "' is MANNERS-DB's shared 8th column: cleaning in circle scenes, "
+                           "starting_conversation in arrow scenes; there is no scene here to resolve it, so name "
+                           "one of the two");
   }
-  return InvalidArgument("unknown action '" + std::string(name) + "'");
+  for (Action a : kActions) {
+    if (n == ActionNameKey(ActionColumn(a))) return a;
+  }
+  std::string known;
+  for (Action a : kActions) known += (known.empty() ? "" : ", ") + std::string(ActionKey(a));
+  return InvalidArgument("unknown action '" + std::string(name) + "' (expected one of " + known +
+                         ", a MANNERS-DB column name, or cleaning_or_starting_conversation with a scene)");
 }
 
 std::string_view DatasetKindName(DatasetKind kind) {

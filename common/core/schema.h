@@ -73,8 +73,19 @@ std::span<const Action, kActionCount> AllActions();
 std::string_view ActionKey(Action action);
 // MANNERS-DB column name; the last two both map to the 8th column.
 std::string_view ActionColumn(Action action);
-// Accepts the key, the enum-style name ("ACTION_CARRY_DRINKS") or the column.
-StatusOr<Action> ParseAction(std::string_view name);
+// The one action parser every tool and service uses. Accepts, in any case:
+// the key ("carry_drinks"), the key with spaces or hyphens ("carry drinks"),
+// the enum-style name ("ACTION_CARRY_DRINKS"), the MANNERS-DB column
+// ("Carry small objects (plates, toys)") and the names of MANNERS-DB's
+// shared 8th column, as the result files ("Cleaning (Picking up stuff) /
+// Starting conversation") and `grace data inspect`
+// ("cleaning_or_starting_conversation") write it. That column means
+// cleaning in circle scenes and starting_conversation in arrow scenes, so
+// it is resolved by `using_circle` when the caller knows the scene, and is
+// INVALID_ARGUMENT saying so when it does not.
+StatusOr<Action> ParseAction(std::string_view name, std::optional<bool> using_circle = std::nullopt);
+// True for the two names of MANNERS-DB's shared 8th column.
+bool IsSharedSlotName(std::string_view name);
 
 enum class DatasetKind {
   kMannersDb,      // 8 action slots, no robot

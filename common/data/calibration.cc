@@ -1,5 +1,7 @@
 #include "common/data/calibration.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -197,11 +199,43 @@ double UncertainClusterShare(const Dataset& dataset, uint64_t seed, int restarts
   return labels.empty() ? 0 : s / labels.size();
 }
 
-LlmFit FitSimLlm(const Dataset& dataset, const SimLlmPreset& preset) {
+namespace {
+
+// Pooled moments of (llm, human) pairs.
+struct PairMoments {
+  double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, se = 0;
+  void Add(double x, double y) {
+    n += 1;
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    syy += y * y;
+    sxy += x * y;
+    se += (x - y) * (x - y);
+  }
+  LlmRowFit Row(const std::vector<double>& annotation_rmse) const {
+    LlmRowFit r;
+    r.pairs = static_cast<long>(n);
+    if (n < 2) return r;
+    r.rmse = std::sqrt(se / n);
+    const double mx = sx / n, my = sy / n;
+    const double cov = sxy / n - mx * my;
+    const double vx = sxx / n - mx * mx, vy = syy / n - my * my;
+    r.pcc = vx > 0 && vy > 0 ? cov / std::sqrt(vx * vy) : 0;
+    r.ccc = 2 * cov / (vx + vy + (mx - my) * (mx - my));
+    const double m = Mean(annotation_rmse);
+    double v = 0;
+    for (double e : annotation_rmse) v += (e - m) * (e - m);
+    r.rmse_std = annotation_rmse.empty() ? 0 : std::sqrt(v / annotation_rmse.size());
+    return r;
+  }
+};
+
+}  // namespace
+
+LlmFit FitSimLlm(const Dataset& dataset, const SimLlmPreset& preset, const std::vector<int>& labels) {
   LlmFit fit;
   fit.preset = std::string(preset.name);
-  fit.target_rmse = preset.target_rmse;
-  fit.target_pcc = preset.target_pcc;
   // Expected score per scene x slot, then paired with every annotation.
   std::vector<std::vector<double>> llm(dataset.scenes.size());
   for (size_t s = 0; s < dataset.scenes.size(); ++s) {
@@ -213,25 +247,143 @@ LlmFit FitSimLlm(const Dataset& dataset, const SimLlmPreset& preset) {
       llm[s].push_back(e);
     }
   }
-  double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, se = 0;
+  PairMoments m[3];  // whole, uncertain, certain
+  std::vector<double> per_annotation[3];
   for (const auto& a : dataset.annotations) {
+    const bool have_label = a.scene_index < static_cast<int>(labels.size());
+    const int cluster = have_label ? (labels[a.scene_index] == 1 ? 1 : 2) : -1;
+    double se = 0;
     for (int slot = 0; slot < dataset.slot_count(); ++slot) {
       const double x = llm[a.scene_index][slot], y = a.scores[slot];
-      n += 1;
-      sx += x;
-      sy += y;
-      sxx += x * x;
-      syy += y * y;
-      sxy += x * y;
+      m[0].Add(x, y);
+      if (cluster > 0) m[cluster].Add(x, y);
       se += (x - y) * (x - y);
     }
+    const double rmse = std::sqrt(se / dataset.slot_count());
+    per_annotation[0].push_back(rmse);
+    if (cluster > 0) per_annotation[cluster].push_back(rmse);
   }
-  if (n < 2) return fit;
-  fit.rmse = std::sqrt(se / n);
-  const double cov = sxy / n - (sx / n) * (sy / n);
-  const double vx = sxx / n - (sx / n) * (sx / n), vy = syy / n - (sy / n) * (sy / n);
-  fit.pcc = vx > 0 && vy > 0 ? cov / std::sqrt(vx * vy) : 0;
+  fit.whole = m[0].Row(per_annotation[0]);
+  fit.uncertain = m[1].Row(per_annotation[1]);
+  fit.certain = m[2].Row(per_annotation[2]);
   return fit;
+}
+
+SimLlmPreset FitSimLlmPreset(const Dataset& dataset, const SimLlmPreset& start, int iterations) {
+  // x = (shrink, bias, log noise, log temperature). Loss: squared distance
+  // of whole-data RMSE, PCC and CCC to Table II's whole row (equal weights:
+  // all three are published to two decimals).
+  auto preset_at = [&](const std::array<double, 4>& x) {
+    SimLlmPreset p = start;
+    p.shrink = x[0];
+    p.bias = x[1];
+    p.noise = std::exp(x[2]);
+    p.temperature = std::exp(x[3]);
+    return p;
+  };
+  auto loss = [&](const std::array<double, 4>& x) {
+    if (x[0] < 0 || x[0] > 1.5 || x[3] < std::log(0.2) || x[3] > std::log(3.0) || x[2] > std::log(3.0)) return 1e9;
+    const LlmRowFit r = FitSimLlm(dataset, preset_at(x)).whole;
+    const auto& t = start.whole;
+    return (r.rmse - t.rmse) * (r.rmse - t.rmse) + (r.pcc - t.pcc) * (r.pcc - t.pcc) + (r.ccc - t.ccc) * (r.ccc - t.ccc);
+  };
+  using Point = std::array<double, 4>;
+  std::vector<Point> simplex(5);
+  simplex[0] = {start.shrink, start.bias, std::log(std::max(start.noise, 1e-3)), std::log(start.temperature)};
+  const double step[4] = {0.15, 0.15, 0.3, 0.2};
+  for (int i = 0; i < 4; ++i) {
+    simplex[i + 1] = simplex[0];
+    simplex[i + 1][i] += step[i];
+  }
+  std::vector<double> f(5);
+  for (int i = 0; i < 5; ++i) f[i] = loss(simplex[i]);
+  for (int it = 0; it < iterations; ++it) {
+    std::vector<int> order = {0, 1, 2, 3, 4};
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return f[a] < f[b]; });
+    std::vector<Point> s2;
+    std::vector<double> f2;
+    for (int i : order) {
+      s2.push_back(simplex[i]);
+      f2.push_back(f[i]);
+    }
+    simplex = s2;
+    f = f2;
+    Point centroid{};
+    for (int i = 0; i < 4; ++i) {
+      for (int d = 0; d < 4; ++d) centroid[d] += simplex[i][d] / 4;
+    }
+    auto along = [&](double t) {
+      Point p;
+      for (int d = 0; d < 4; ++d) p[d] = centroid[d] + t * (simplex[4][d] - centroid[d]);
+      return p;
+    };
+    const Point reflected = along(-1);
+    const double fr = loss(reflected);
+    if (fr < f[0]) {
+      const Point expanded = along(-2);
+      const double fe = loss(expanded);
+      if (fe < fr) {
+        simplex[4] = expanded;
+        f[4] = fe;
+      } else {
+        simplex[4] = reflected;
+        f[4] = fr;
+      }
+    } else if (fr < f[3]) {
+      simplex[4] = reflected;
+      f[4] = fr;
+    } else {
+      const Point contracted = along(0.5);
+      const double fc = loss(contracted);
+      if (fc < f[4]) {
+        simplex[4] = contracted;
+        f[4] = fc;
+      } else {
+        for (int i = 1; i < 5; ++i) {
+          for (int d = 0; d < 4; ++d) simplex[i][d] = simplex[0][d] + 0.5 * (simplex[i][d] - simplex[0][d]);
+          f[i] = loss(simplex[i]);
+        }
+      }
+    }
+  }
+  int best = 0;
+  for (int i = 1; i < 5; ++i) {
+    if (f[i] < f[best]) best = i;
+  }
+  return preset_at(simplex[best]);
+}
+
+LogVarianceStats ClusterLogVariance(const Dataset& dataset, const std::vector<int>& labels, double epsilon) {
+  const auto v = PerSceneActionVariance(dataset);
+  std::vector<double> values[3];
+  for (size_t i = 0; i < v.size(); ++i) {
+    double s = 0;
+    for (double x : v[i]) s += std::log(x + epsilon);
+    const double value = v[i].empty() ? 0 : s / v[i].size();
+    values[2].push_back(value);
+    if (i < labels.size()) values[labels[i] == 1 ? 1 : 0].push_back(value);
+  }
+  LogVarianceStats out;
+  for (int c = 0; c < 3; ++c) {
+    out.mean[c] = Mean(values[c]);
+    double q = 0;
+    for (double x : values[c]) q += (x - out.mean[c]) * (x - out.mean[c]);
+    out.std[c] = values[c].empty() ? 0 : std::sqrt(q / values[c].size());
+  }
+  return out;
+}
+
+void AddCheck(TwinCalibration& c, std::string name, double twin, double target, double bound, std::string kind,
+              std::string source) {
+  CalibrationCheck k;
+  k.name = std::move(name);
+  k.twin = twin;
+  k.target = target;
+  k.bound = bound;
+  k.passed = std::isfinite(twin) && std::abs(twin - target) <= bound + 1e-12;
+  k.kind = std::move(kind);
+  k.source = std::move(source);
+  c.checks.push_back(std::move(k));
 }
 
 TwinCalibration CalibrateTwin(const Dataset& twin, const Dataset& real) {
@@ -245,58 +397,86 @@ TwinCalibration CalibrateTwin(const Dataset& twin, const Dataset& real) {
   c.real_std = r.action_std;
   c.twin_mean_variance = t.mean_action_variance;
   c.real_mean_variance = r.mean_action_variance;
-  c.twin_uncertain_share = UncertainClusterShare(twin);
+  const std::vector<int> labels = UncertainClusterLabels(twin);
+  double share = 0;
+  for (int l : labels) share += l;
+  c.twin_uncertain_share = labels.empty() ? 0 : share / labels.size();
   c.real_uncertain_share = UncertainClusterShare(real);
   c.twin_label_disagreement_correlation = WeakLabelDisagreementCorrelation(twin);
   c.real_label_disagreement_correlation = WeakLabelDisagreementCorrelation(real);
-  for (const auto& p : SimLlmPresets()) c.llm.push_back(FitSimLlm(twin, p));
+  c.twin_log_variance = ClusterLogVariance(twin, labels, kPaperLogVarianceEpsilon);
+  for (const auto& p : SimLlmPresets()) c.llm.push_back(FitSimLlm(twin, p, labels));
+
+  const std::string real_db = "real MANNERS-DB";
+  for (size_t s = 0; s < c.twin_mean.size() && s < c.real_mean.size(); ++s) {
+    AddCheck(c, c.slot_names[s] + " mean", c.twin_mean[s], c.real_mean[s], 0.15, "fitted", real_db);
+    AddCheck(c, c.slot_names[s] + " std", c.twin_std[s], c.real_std[s], 0.15, "fitted", real_db);
+  }
+  AddCheck(c, "mean per-action variance", c.twin_mean_variance, c.real_mean_variance, 0.15 * c.real_mean_variance,
+           "fitted", real_db);
+  AddCheck(c, "uncertain-cluster share", c.twin_uncertain_share, 0.375, 0.075, "prediction",
+           "docs/METHOD.md section 2 (0.30-0.45)");
+  const char* clusters[3] = {"certain", "uncertain", "whole"};
+  // The paper's cluster statistics (docs/METHOD.md 1.1).
+  const double lv_mean[3] = {-0.59, 0.25, -0.31}, lv_std[3] = {0.41, 0.36, 0.56};
+  for (int k = 0; k < 3; ++k) {
+    AddCheck(c, fmt::format("mean log-variance, {}", clusters[k]), c.twin_log_variance.mean[k], lv_mean[k], 0.15,
+             "prediction", "paper section V-B");
+    AddCheck(c, fmt::format("std of log-variance, {}", clusters[k]), c.twin_log_variance.std[k], lv_std[k], 0.15,
+             "prediction", "paper section V-B");
+  }
+  const auto presets = SimLlmPresets();
+  for (size_t i = 0; i < presets.size() && i < c.llm.size(); ++i) {
+    const auto& p = presets[i];
+    const auto& l = c.llm[i];
+    struct Row {
+      const char* name;
+      const LlmRowFit& fit;
+      const PublishedLlmRow& paper;
+      const char* kind;
+      double bound;
+    };
+    for (const Row& row : {Row{"whole", l.whole, p.whole, "fitted", 0.03},
+                           Row{"uncertain", l.uncertain, p.uncertain, "prediction", 0.1},
+                           Row{"certain", l.certain, p.certain, "prediction", 0.1}}) {
+      const std::string base = fmt::format("sim {} {}", p.name, row.name);
+      AddCheck(c, base + " RMSE", row.fit.rmse, row.paper.rmse, row.bound, row.kind, "paper Table II");
+      AddCheck(c, base + " PCC", row.fit.pcc, row.paper.pcc, row.bound, row.kind, "paper Table II");
+      AddCheck(c, base + " CCC", row.fit.ccc, row.paper.ccc, row.bound, row.kind, "paper Table II");
+    }
+  }
   return c;
 }
 
 std::vector<std::string> CalibrationViolations(const TwinCalibration& c) {
   std::vector<std::string> out;
-  for (size_t s = 0; s < c.twin_mean.size() && s < c.real_mean.size(); ++s) {
-    if (std::abs(c.twin_mean[s] - c.real_mean[s]) > 0.15) {
-      out.push_back(fmt::format("{} mean {:.3f} vs real {:.3f} (bound 0.15)", c.slot_names[s], c.twin_mean[s], c.real_mean[s]));
-    }
-    if (std::abs(c.twin_std[s] - c.real_std[s]) > 0.15) {
-      out.push_back(fmt::format("{} std {:.3f} vs real {:.3f} (bound 0.15)", c.slot_names[s], c.twin_std[s], c.real_std[s]));
-    }
-  }
-  if (std::abs(c.twin_mean_variance - c.real_mean_variance) > 0.15 * c.real_mean_variance) {
-    out.push_back(fmt::format("mean per-action variance {:.3f} vs real {:.3f} (bound 15%)", c.twin_mean_variance,
-                              c.real_mean_variance));
-  }
-  if (c.twin_uncertain_share < 0.3 || c.twin_uncertain_share > 0.45) {
-    out.push_back(fmt::format("uncertain-cluster share {:.3f} outside [0.30, 0.45]", c.twin_uncertain_share));
-  }
-  for (const auto& l : c.llm) {
-    if (std::abs(l.rmse - l.target_rmse) > 0.1) {
-      out.push_back(fmt::format("{} RMSE {:.3f} vs target {:.3f} (bound 0.1)", l.preset, l.rmse, l.target_rmse));
-    }
-    if (std::abs(l.pcc - l.target_pcc) > 0.1) {
-      out.push_back(fmt::format("{} PCC {:.3f} vs target {:.3f} (bound 0.1)", l.preset, l.pcc, l.target_pcc));
+  for (const auto& k : c.checks) {
+    if (!k.passed) {
+      out.push_back(fmt::format("{}: twin {:.3f} vs {} {:.3f} (bound {:.3f}, {})", k.name, k.twin, k.source, k.target,
+                                k.bound, k.kind));
     }
   }
   return out;
 }
 
 std::string FormatCalibration(const TwinCalibration& c) {
-  std::string out = "SYNTHETIC twin vs real MANNERS-DB (slot 8 = cleaning in circle scenes, starting_conversation in arrow scenes)\n";
-  out += fmt::format("{:<36} {:>9} {:>9} {:>9} {:>9}\n", "action", "twin mean", "real mean", "twin std", "real std");
-  for (size_t s = 0; s < c.twin_mean.size(); ++s) {
-    out += fmt::format("{:<36} {:>9.3f} {:>9.3f} {:>9.3f} {:>9.3f}\n", c.slot_names[s], c.twin_mean[s], c.real_mean[s],
-                       c.twin_std[s], c.real_std[s]);
+  std::string out = "SYNTHETIC twin vs real MANNERS-DB and the GRACE paper (slot 8 = cleaning in circle scenes, "
+                    "starting_conversation in arrow scenes)\n";
+  out += fmt::format("{:<46} {:>8} {:>8} {:>7} {:>6} {:<10} {}\n", "check", "twin", "target", "bound", "ok", "kind",
+                     "target from");
+  for (const auto& k : c.checks) {
+    out += fmt::format("{:<46} {:>8.3f} {:>8.3f} {:>7.3f} {:>6} {:<10} {}\n", k.name, k.twin, k.target, k.bound,
+                       k.passed ? "yes" : "NO", k.kind, k.source);
   }
-  out += fmt::format("mean per-action variance: twin {:.3f}, real {:.3f} ({:+.1f}%)\n", c.twin_mean_variance,
-                     c.real_mean_variance, 100 * (c.twin_mean_variance / c.real_mean_variance - 1));
-  out += fmt::format("uncertain-cluster share: twin {:.3f}, real {:.3f}\n", c.twin_uncertain_share, c.real_uncertain_share);
   out += fmt::format("weak label vs feature-derived disagreement (Pearson, no bound): twin {:.3f}, real {:.3f}\n",
                      c.twin_label_disagreement_correlation, c.real_label_disagreement_correlation);
-  out += fmt::format("simulated LLM vs human scores{}:\n", SimLlmTargetsAreAssumed() ? " (targets ASSUMED, see sim_llm.cc)" : "");
-  for (const auto& l : c.llm) {
-    out += fmt::format("  {:<14} RMSE {:.3f} (target {:.2f})  PCC {:.3f} (target {:.2f})\n", l.preset, l.rmse,
-                       l.target_rmse, l.pcc, l.target_pcc);
+  out += fmt::format("uncertain-cluster share of real MANNERS-DB: {:.3f}\n", c.real_uncertain_share);
+  out += "simulated LLM RMSE std over annotations (paper's \"RMSE (std)\"; compared, not bounded):\n";
+  const auto presets = SimLlmPresets();
+  for (size_t i = 0; i < c.llm.size() && i < presets.size(); ++i) {
+    out += fmt::format("  {:<14} whole {:.2f} (paper {:.2f}), uncertain {:.2f} ({:.2f}), certain {:.2f} ({:.2f})\n",
+                       c.llm[i].preset, c.llm[i].whole.rmse_std, presets[i].whole.rmse_std, c.llm[i].uncertain.rmse_std,
+                       presets[i].uncertain.rmse_std, c.llm[i].certain.rmse_std, presets[i].certain.rmse_std);
   }
   return out;
 }

@@ -16,6 +16,14 @@ namespace grace::data {
 
 using namespace twin_model;  // the model's constants and parts
 
+namespace {
+std::string FormatShort(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+}  // namespace
+
 TwinModelParameters TwinParameters() {
   TwinModelParameters p;
   p.consensus_offset.assign(ConsensusOffsets().begin(), ConsensusOffsets().end());
@@ -45,6 +53,19 @@ TwinModelParameters TwinParameters() {
 StatusOr<Dataset> GenerateTwin(const Dataset& real, const TwinOptions& options) {
   if (options.scenes_per_robot < 1) return InvalidArgument("scenes_per_robot must be at least 1");
   if (!(options.label_noise >= 0 && options.label_noise <= 1)) return InvalidArgument("label_noise must be in [0, 1]");
+  if (!std::isnan(options.explained_share) && !(options.explained_share >= 0 && options.explained_share <= 1)) {
+    return InvalidArgument("explained_share is " + std::to_string(options.explained_share) + ", expected [0, 1]");
+  }
+  if (!std::isnan(options.disagreement_gain) && !(options.disagreement_gain >= 0 && options.disagreement_gain <= 20)) {
+    return InvalidArgument("disagreement_gain is " + std::to_string(options.disagreement_gain) + ", expected [0, 20]");
+  }
+  const double gain = std::isnan(options.disagreement_gain) ? kDisagreementGain : options.disagreement_gain;
+  const DepartureScales scales = DepartureScalesFor(options.explained_share);
+  const double latent_sd =
+      std::isnan(options.disagreement_latent_sd) ? kDisagreementLatentSd : options.disagreement_latent_sd;
+  if (!(latent_sd >= 0 && latent_sd <= 3)) {
+    return InvalidArgument("disagreement_latent_sd is " + std::to_string(latent_sd) + ", expected [0, 3]");
+  }
   if (options.scene_source == SceneSource::kResampleReal) {
     if (real.scenes.empty()) {
       return FailedPrecondition("resampling real scenes needs the real MANNERS-DB (not_normallized.csv); "
@@ -59,7 +80,10 @@ StatusOr<Dataset> GenerateTwin(const Dataset& real, const TwinOptions& options) 
   ds.kind = core::DatasetKind::kMannersDbPlus;
   ds.synthetic = true;
   ds.source = "twin(seed=" + std::to_string(options.seed) + ",version=" + std::to_string(kTwinGeneratorVersion) +
-              ",scenes=" + (options.scene_source == SceneSource::kGenerate ? "generated" : "resampled") + ")";
+              ",scenes=" + (options.scene_source == SceneSource::kGenerate ? "generated" : "resampled") +
+              (std::isnan(options.disagreement_gain) ? "" : ",disagreement_gain=" + FormatShort(gain)) +
+              (std::isnan(options.explained_share) ? "" : ",explained_share=" + FormatShort(options.explained_share)) +
+              ")";
   const int pool = std::max(4, options.scenes_per_robot * 308 / 100 / kScenesPerAnnotator);
   for (core::Robot robot : core::Robots()) {
     const std::string rname(core::RobotName(robot));
@@ -77,7 +101,9 @@ StatusOr<Dataset> GenerateTwin(const Dataset& real, const TwinOptions& options) 
                               ? GenerateScene(rng(), id, robot)
                               : ResampleRealScene(real.scenes[UniformBelow(rng, real.scenes.size())], rng, id, robot);
       const int scene_index = static_cast<int>(ds.scenes.size());
-      const SceneConsensus consensus = ConsensusOf(scene);
+      // Mean-preserving: E[exp(sd z - sd^2 / 2)] = 1, so the mean variance stays calibrated.
+      const double latent = latent_sd * Normal(rng) - latent_sd * latent_sd / 2;
+      const SceneConsensus consensus = ConsensusOf(scene, gain, latent);
       const double u = Uniform01(rng);
       const int raters = u < kShareOfScenesWithTwoAnnotators
                              ? 2
@@ -88,7 +114,7 @@ StatusOr<Dataset> GenerateTwin(const Dataset& real, const TwinOptions& options) 
         if (std::find(chosen.begin(), chosen.end(), j) == chosen.end()) chosen.push_back(j);
       }
       for (int j : chosen) {
-        ds.annotations.push_back(RateScene(annotators[j], scene, scene_index, consensus, options.label_noise, rng));
+        ds.annotations.push_back(RateScene(annotators[j], scene, scene_index, consensus, scales, options.label_noise, rng));
       }
       ds.scenes.push_back(std::move(scene));
     }
@@ -101,6 +127,19 @@ StatusOr<Dataset> GenerateTwin(const TwinOptions& options) {
     return FailedPrecondition("GenerateTwin without real data needs scene_source = kGenerate");
   }
   return GenerateTwin(Dataset{}, options);
+}
+
+std::array<double, core::kActionCount> DefaultExplainedShare() {
+  const auto vp = PreferenceVariance();
+  std::array<double, core::kActionCount> share{};
+  for (int a = 0; a < core::kActionCount; ++a) share[a] = vp[a] / (vp[a] + kNoiseSd[a] * kNoiseSd[a]);
+  return share;
+}
+
+double DefaultExplainedShareMean() {
+  double s = 0;
+  for (double v : DefaultExplainedShare()) s += v / core::kActionCount;
+  return s;
 }
 
 Dataset MannersDbView(const Dataset& plus) {

@@ -30,14 +30,21 @@
 //   group, closest human facing the robot, robot facing the closest human)
 //   with per-action coefficients from a ridge fit of log(var + 0.25) on real
 //   MANNERS-DB (FitDisagreementModel in calibration.h re-derives them);
-//   the part common to all actions is sharpened by an assumed gain (5) so
-//   that ~3 annotators per scene still show it. Version 1 had no such
-//   term: its disagreement barely depended on the scene and its weak
-//   labels were unpredictable (gate balanced accuracy 0.50).
+//   the part common to all actions is scaled by a gain (kDisagreementGain)
+//   fitted so the twin's gate lands in Table I's MANNERS-DB+ range.
+//   Version 1 had no such term: its disagreement barely depended on the
+//   scene and its weak labels were unpredictable (gate balanced accuracy
+//   0.50).
+// - Version 3: the simulated LLMs are fitted to the paper's Table II
+//   (sim_llm.cc), the disagreement gain to Table I's right side (it was an
+//   assumed 5 in version 2), and TwinOptions::explained_share sets how much
+//   of a departure the explanation accounts for (the sensitivity study of
+//   `grace reproduce`).
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <string_view>
@@ -50,7 +57,7 @@
 
 namespace grace::data {
 
-inline constexpr int kTwinGeneratorVersion = 2;
+inline constexpr int kTwinGeneratorVersion = 3;
 
 enum class SceneSource {
   kResampleReal,  // resample scenes of the real dataset passed to GenerateTwin
@@ -62,7 +69,27 @@ struct TwinOptions {
   int scenes_per_robot = 1000;
   SceneSource scene_source = SceneSource::kResampleReal;
   double label_noise = 0.05;  // probability a stored label is wrong
+  // Scene part of the disagreement model (kDisagreementGain); NaN: the
+  // model's constant. For fitting and studies.
+  double disagreement_gain = std::numeric_limits<double>::quiet_NaN();
+  // Sd of the scene's latent log disagreement (kDisagreementLatentSd); NaN:
+  // the model's constant.
+  double disagreement_latent_sd = std::numeric_limits<double>::quiet_NaN();
+  // Explanation informativeness: the share of an annotator's departure from
+  // the consensus (its variance before rounding, averaged over scenes and
+  // annotators) that their preferences -- what their explanation says --
+  // account for; the rest is unexplained noise. The total departure
+  // variance is kept, so the score statistics stay calibrated. NaN: the
+  // model's own split (DefaultExplainedShare). In [0, 1].
+  double explained_share = std::numeric_limits<double>::quiet_NaN();
 };
+
+// The share of each action's departure variance that preferences account
+// for with the model's constants (kPreferenceGain, kNoiseSd), by a fixed
+// Monte Carlo over generated scenes and annotators (deterministic).
+std::array<double, core::kActionCount> DefaultExplainedShare();
+// Mean over the nine actions of DefaultExplainedShare.
+double DefaultExplainedShareMean();
 
 // ---- Disagreement model ----------------------------------------------------
 
@@ -89,6 +116,8 @@ int DisagreementSlot(core::Action action);
 double DisagreementLevel(const core::Scene& scene, core::Action action);
 // The same from the scene's DisagreementFeatures.
 double DisagreementLevel(const DisagreementFeatureVector& features, core::Action action);
+// The same with another scene-part gain (TwinOptions::disagreement_gain).
+double DisagreementLevel(const DisagreementFeatureVector& features, core::Action action, double gain);
 // Mean of DisagreementLevel over the nine actions: the scene's
 // feature-derived disagreement score.
 double SceneDisagreement(const core::Scene& scene);

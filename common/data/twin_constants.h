@@ -103,8 +103,11 @@ inline constexpr int kScenesPerAnnotator = 10;
 // sources, like real MANNERS-DB's 0.383. The actions' own deviations (food
 // and drinks in an empty room split people, floor cleaning does not) are
 // kept at the real size.
-GRACE_TWIN_PARAM double kDisagreementGain = 5.0;
+GRACE_TWIN_PARAM double kDisagreementGain = 2.5;
 GRACE_TWIN_PARAM double kDisagreementActionGain = 1.0;
+// Version 3: sd of a per-scene latent log disagreement the features do not
+// show (see kDisagreementGain).
+GRACE_TWIN_PARAM double kDisagreementLatentSd = 0.3;
 inline constexpr double kDisagreementRidgeAlpha = 3.0;
 inline constexpr double kDisagreementLogOffset = 0.25;
 inline constexpr std::string_view kDisagreementFeatureNamesArray[kDisagreementFeatureCount] = {

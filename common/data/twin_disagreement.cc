@@ -45,6 +45,10 @@ int DisagreementSlot(core::Action action) { return std::min(static_cast<int>(act
 
 // See kDisagreementGain.
 double DisagreementLevel(const DisagreementFeatureVector& f, core::Action action) {
+  return DisagreementLevel(f, action, kDisagreementGain);
+}
+
+double DisagreementLevel(const DisagreementFeatureVector& f, core::Action action, double gain) {
   const int a = static_cast<int>(action) - 1;
   if (a < 0 || a >= core::kActionCount) return 1.0;
   const int slot = DisagreementSlot(action);
@@ -54,7 +58,7 @@ double DisagreementLevel(const DisagreementFeatureVector& f, core::Action action
     common += kDisagreementCommonCoef[j] * centred;
     own += kDisagreementCoef[slot][j] * centred;
   }
-  return std::exp(kDisagreementGain * common + kDisagreementActionGain * (own - common));
+  return std::exp(gain * common + kDisagreementActionGain * (own - common));
 }
 
 double DisagreementLevel(const core::Scene& scene, core::Action action) {

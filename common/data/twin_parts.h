@@ -33,12 +33,24 @@ struct SceneConsensus {
   std::array<double, core::kActionCount> consensus{};    // UnclampedConsensus per action index
   std::array<double, core::kActionCount> spread{};       // sqrt(DisagreementLevel) per action index
 };
-SceneConsensus ConsensusOf(const core::Scene& scene);
+// latent_log_level: the scene's disagreement the features do not show, added
+// to every action's log level.
+SceneConsensus ConsensusOf(const core::Scene& scene, double disagreement_gain, double latent_log_level);
+
+// How an annotator's departure is made, per action index: preference part
+// x preference[a], noise part x noise[a] (TwinOptions::explained_share).
+struct DepartureScales {
+  std::array<double, core::kActionCount> preference{}, noise{};
+};
+DepartureScales DepartureScalesFor(double explained_share);
+// Mean over scenes and annotators of (kPreferenceGain * dev_a)^2, the
+// preference part's variance per action (DefaultExplainedShare).
+std::array<double, core::kActionCount> PreferenceVariance();
 
 // One annotator's scores, true explanation (free text written from it) and
 // stored labels (each wrong with probability label_noise) for a scene.
 Annotation RateScene(const Annotator& who, const core::Scene& scene, int scene_index,
-                     const SceneConsensus& consensus, double label_noise, Rng& rng);
+                     const SceneConsensus& consensus, const DepartureScales& scales, double label_noise, Rng& rng);
 
 // A resampled real scene: distances scaled by one common factor (keeps the
 // order of closest humans), work radius jittered within 0.5..3 m.

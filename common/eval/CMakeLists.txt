@@ -14,6 +14,7 @@ add_library(grace_eval STATIC
   llm_scores.cc
   nested_cv.cc
   regression_metrics.cc
+  reproduce.cc
   score_cv.cc
   score_training.cc
   weak_labels.cc)

@@ -10,9 +10,11 @@
 //   3. ./../shared/data/mannersdb (run from the repository root)
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -107,12 +109,27 @@ struct SynthOptions {
   int scenes_per_robot = 1000;
   std::string real;
   bool generate = false;
+  double explained_share = std::numeric_limits<double>::quiet_NaN();
+  double disagreement_gain = std::numeric_limits<double>::quiet_NaN();
 };
+
+// The twin-model options both synth and calibrate take (fitting and studies).
+void AddModelFlags(CLI::App* c, SynthOptions& o) {
+  c->add_option("--explained-share", o.explained_share,
+                "Share of annotators' departure variance their explanations account for (default: the model's "
+                "own, see manifest explained_share_default)")
+      ->check(CLI::Range(0.0, 1.0));
+  c->add_option("--disagreement-gain", o.disagreement_gain,
+                "Scene part of the disagreement model (default: the fitted kDisagreementGain)")
+      ->check(CLI::Range(0.0, 20.0));
+}
 
 StatusOr<data::Dataset> MakeTwin(const SynthOptions& o) {
   data::TwinOptions t;
   t.seed = o.seed;
   t.scenes_per_robot = o.scenes_per_robot;
+  t.explained_share = o.explained_share;
+  t.disagreement_gain = o.disagreement_gain;
   if (o.generate) {
     t.scene_source = data::SceneSource::kGenerate;
     return data::GenerateTwin(t);
@@ -168,7 +185,8 @@ nlohmann::ordered_json TwinModelJson() {
                      {"obvious_reading", p.obvious},
                      {"obvious_mention", p.obvious_mention},
                      {"p_two_annotators", p.p_two_annotators},
-                     {"p_four_annotators", p.p_four_annotators}};
+                     {"p_four_annotators", p.p_four_annotators},
+                     {"explained_share_default", data::DefaultExplainedShareMean()}};
   nlohmann::ordered_json d;
   d["what"] =
       "departures from the consensus (preference and noise, not the annotator's bias) scaled by sqrt(level); "
@@ -181,11 +199,10 @@ nlohmann::ordered_json TwinModelJson() {
       p.disagreement_ridge_alpha, p.disagreement_log_offset);
   d["gain"] = p.disagreement_gain;
   d["action_gain"] = p.disagreement_action_gain;
-  d["gain_is_assumed"] = true;
+  d["gain_is_assumed"] = false;
   d["gain_why"] =
-      "gain 1 = real MANNERS-DB's relationship, which at ~3 annotators per scene leaves the weak labels almost "
-      "unpredictable (real MANNERS-DB subsampled to 3 annotators: gate ~0.54); MANNERS-DB+ (3.08 per scene) had "
-      "a gate that learnt, so the twin sharpens the scene part until its gate lands at 0.6-0.7";
+      "fitted (generator version 3) so the twin's gate lands in Table I's MANNERS-DB+ range (0.52-0.56 balanced "
+      "accuracy), see kDisagreementGain in common/data/twin_constants.h";
   d["features"] = p.disagreement_features;
   d["feature_mean"] = p.disagreement_feature_mean;
   d["coefficients"] = p.disagreement_coefficients;
@@ -222,6 +239,9 @@ int RunSynth(const SynthOptions& o) {
   m["generator"] = "grace data synth";
   m["generator_version"] = data::kTwinGeneratorVersion;
   m["seed"] = o.seed;
+  m["explained_share"] = std::isnan(o.explained_share) ? nlohmann::json("model default") : nlohmann::json(o.explained_share);
+  m["disagreement_gain"] =
+      std::isnan(o.disagreement_gain) ? nlohmann::json("model default") : nlohmann::json(o.disagreement_gain);
   m["scene_source"] = o.generate ? "generated" : "resampled real MANNERS-DB";
   m["scenes_per_robot"] = o.scenes_per_robot;
   m["robots"] = {"pepper", "nao", "pr2"};
@@ -233,7 +253,7 @@ int RunSynth(const SynthOptions& o) {
   m["files"] = files;
   m["sim_llm_presets"] = nlohmann::json::array();
   for (const auto& p : presets) m["sim_llm_presets"].push_back(std::string(p.name));
-  m["sim_llm_targets_assumed"] = data::SimLlmTargetsAreAssumed();
+  m["sim_llm_targets"] = "GRACE paper Table II (MANNERS-DB+), common/data/sim_llm/sim_llm.cc";
   m["format"] = "common/data/FORMAT.md";
   Status st = data::WriteStringToFile((dir / "manifest.json").string(), m.dump(2) + "\n");
   if (!st.ok()) return Fail(st);
@@ -278,6 +298,53 @@ int PrintDisagreementFit(const SynthOptions& o) {
   return 0;
 }
 
+// Every check with its name, the twin's value, the target, the bound, whether
+// it passed and whether the twin was fitted to it or predicts it.
+nlohmann::ordered_json CalibrationJson(const data::TwinCalibration& cal, const std::vector<std::string>& violations) {
+  nlohmann::ordered_json j;
+  j["synthetic"] = true;
+  j["generator_version"] = data::kTwinGeneratorVersion;
+  nlohmann::ordered_json checks = nlohmann::ordered_json::array();
+  for (const auto& k : cal.checks) {
+    checks.push_back({{"name", k.name},
+                      {"twin", k.twin},
+                      {"target", k.target},
+                      {"bound", k.bound},
+                      {"passed", k.passed},
+                      {"kind", k.kind},
+                      {"target_source", k.source}});
+  }
+  j["checks"] = checks;
+  j["slots"] = cal.slot_names;
+  j["real_uncertain_share"] = cal.real_uncertain_share;
+  j["twin_label_disagreement_correlation"] = cal.twin_label_disagreement_correlation;
+  j["real_label_disagreement_correlation"] = cal.real_label_disagreement_correlation;
+  for (const auto& l : cal.llm) {
+    for (const auto& [name, row] : {std::pair<const char*, const data::LlmRowFit*>{"whole", &l.whole},
+                                    {"uncertain", &l.uncertain},
+                                    {"certain", &l.certain}}) {
+      j["sim_llm"][l.preset][name] = {{"rmse", row->rmse}, {"rmse_std_over_annotations", row->rmse_std},
+                                      {"pcc", row->pcc}, {"ccc", row->ccc}, {"pairs", row->pairs}};
+    }
+  }
+  j["violations"] = violations;
+  return j;
+}
+
+// `grace data calibrate --fit-sim-llm`: the preset table of sim_llm.cc,
+// fitted on the twin to Table II's whole row.
+int PrintSimLlmFit(const data::Dataset& twin) {
+  std::cout << "// fitted on " << twin.source << " (SYNTHETIC), Table II whole-data targets\n";
+  for (const auto& p : data::SimLlmPresets()) {
+    const data::SimLlmPreset fit = data::FitSimLlmPreset(twin, p);
+    const data::LlmRowFit r = data::FitSimLlm(twin, fit).whole;
+    std::cout << fmt::format("    {{\"{}\", {:.3f}, {:.3f}, {:.3f}, {:.3f}, {:.2f},  // RMSE {:.3f} PCC {:.3f} CCC {:.3f}\n",
+                             p.name, fit.shrink, fit.bias, fit.noise, fit.temperature, fit.action_bias_sd, r.rmse,
+                             r.pcc, r.ccc);
+  }
+  return 0;
+}
+
 void Register(CLI::App& root) {
   CLI::App* data = root.add_subcommand("data", "Inspect datasets and write the MANNERS-DB+ twin");
   data->require_subcommand(1);
@@ -318,6 +385,7 @@ void Register(CLI::App& root) {
                   "$GRACE_MANNERSDB_DIR, <grace binary>/../../../shared/data/mannersdb, or "
                   "./../shared/data/mannersdb)");
     c->add_flag("--generate", o->generate, "Generate scenes procedurally instead of resampling real ones");
+    AddModelFlags(c, *o);
     c->callback([o] { ExitCode() = RunSynth(*o); });
   }
   {
@@ -330,12 +398,17 @@ void Register(CLI::App& root) {
     c->add_option("--scenes-per-robot", o->scenes_per_robot, "Scenes per robot")->default_val(1000);
     c->add_option("--real", o->real, "Real MANNERS-DB not_normallized.csv (default as for synth)");
     c->add_flag("--generate", o->generate, "Use the scene generator instead of resampling");
+    AddModelFlags(c, *o);
     c->add_flag("--json", *json, "Print JSON");
     auto fit = std::make_shared<bool>(false);
     c->add_flag("--fit-disagreement", *fit,
                 "Refit the twin's disagreement coefficients on the real data and print them as C++ (the table in "
                 "common/data/twin_constants.h), then exit");
-    c->callback([o, json, fit] {
+    auto fit_llm = std::make_shared<bool>(false);
+    c->add_flag("--fit-sim-llm", *fit_llm,
+                "Fit the simulated-LLM presets to Table II's whole-data rows on this twin and print them as C++ (the "
+                "table in common/data/sim_llm/sim_llm.cc), then exit");
+    c->callback([o, json, fit, fit_llm] {
       if (*fit) {
         ExitCode() = PrintDisagreementFit(*o);
         return;
@@ -343,6 +416,10 @@ void Register(CLI::App& root) {
       auto twin = MakeTwin(*o);
       if (!twin.ok()) {
         ExitCode() = Fail(twin.status());
+        return;
+      }
+      if (*fit_llm) {
+        ExitCode() = PrintSimLlmFit(*twin);
         return;
       }
       const std::string real_path = o->real.empty() ? DefaultMannersDbDir() + "/not_normallized.csv" : o->real;
@@ -354,30 +431,11 @@ void Register(CLI::App& root) {
       const auto cal = data::CalibrateTwin(*twin, *real);
       const auto violations = data::CalibrationViolations(cal);
       if (*json) {
-        nlohmann::json j;
-        j["synthetic"] = true;
-        j["slots"] = cal.slot_names;
-        j["twin_mean"] = cal.twin_mean;
-        j["real_mean"] = cal.real_mean;
-        j["twin_std"] = cal.twin_std;
-        j["real_std"] = cal.real_std;
-        j["twin_mean_variance"] = cal.twin_mean_variance;
-        j["real_mean_variance"] = cal.real_mean_variance;
-        j["twin_uncertain_share"] = cal.twin_uncertain_share;
-        j["real_uncertain_share"] = cal.real_uncertain_share;
-        j["twin_label_disagreement_correlation"] = cal.twin_label_disagreement_correlation;
-        j["real_label_disagreement_correlation"] = cal.real_label_disagreement_correlation;
-        for (const auto& l : cal.llm) {
-          j["sim_llm"][l.preset] = {{"rmse", l.rmse}, {"pcc", l.pcc}, {"target_rmse", l.target_rmse},
-                                    {"target_pcc", l.target_pcc}};
-        }
-        j["sim_llm_targets_assumed"] = data::SimLlmTargetsAreAssumed();
-        j["violations"] = violations;
-        std::cout << j.dump(2) << "\n";
+        std::cout << CalibrationJson(cal, violations).dump(2) << "\n";
       } else {
         std::cout << data::FormatCalibration(cal);
         for (const auto& v : violations) std::cout << "OUT OF BOUNDS: " << v << "\n";
-        if (violations.empty()) std::cout << "all calibration bounds met (docs/METHOD.md section 2)\n";
+        if (violations.empty()) std::cout << "all calibration checks passed\n";
       }
       ExitCode() = violations.empty() ? 0 : 1;
     });

@@ -18,6 +18,7 @@
 #include "common/rpc/grpc_status.h"
 #include "grace/v1/orchestrator.grpc.pb.h"
 #include "tools/grace/client/cli_flags.h"
+#include "tools/grace/client/scene_file.h"
 #include "tools/grace/client/scene_flags.h"
 #include "tools/grace/command.h"
 
@@ -33,12 +34,13 @@ struct ExplainArgs {
 
 // --scores vacuum_cleaning=2,carry_drinks=4,... into the request.
 Status AddHumanScores(const std::string& scores, grace::v1::ExplainScoresRequest* request) {
+  const std::optional<bool> circle = client::SceneUsesCircle(request->scene());
   for (const std::string& pair : client::SplitList(scores, ',')) {
     if (pair.empty()) continue;
     const auto eq = pair.find('=');
     auto v = eq == std::string::npos ? std::nullopt : data::ParseDouble(pair.substr(eq + 1));
     if (!v) return InvalidArgument("--scores: '" + pair + "' is not action=score");
-    auto action = core::ParseAction(pair.substr(0, eq));
+    auto action = core::ParseAction(pair.substr(0, eq), circle);
     if (!action.ok()) return InvalidArgument("--scores: " + action.status().message());
     auto* s = request->add_human_scores();
     s->set_action(api::ActionToProto(*action));

@@ -51,7 +51,7 @@ int RunPrompt(const PromptOptions& o) {
   if (o.action.empty()) {
     actions = core::SceneActions(ds->kind, scene->using_circle());
   } else {
-    auto a = core::ParseAction(o.action);
+    auto a = core::ParseAction(o.action, scene->using_circle());
     if (!a.ok()) return Fail("prompt", a.status());
     actions.push_back(*a);
   }

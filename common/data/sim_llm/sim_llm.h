@@ -14,14 +14,24 @@
 
 namespace grace::data {
 
+// One row of the GRACE paper's Table II (MANNERS-DB+): the model's scores
+// against every human score, RMSE (its std as published) / PCC / CCC.
+struct PublishedLlmRow {
+  double rmse, rmse_std, pcc, ccc;
+};
+
 struct SimLlmPreset {
   std::string_view name;      // "gpt-4o"
+  // Belief model (sim_llm.cc): mu = 3 + shrink * (consensus - 3) + bias +
+  // action bias + noise * N(0, 1); P(j) ~ exp(-(j - mu)^2 / (2 temperature^2)).
   double shrink;              // how much of the consensus' departure from 3 the model sees
   double bias;                // constant offset of the model's belief
   double noise;               // sd of the scene x action belief noise
   double temperature;         // spread of the answer distribution (score units)
-  double target_rmse;         // whole-data RMSE vs human scores this preset is calibrated to
-  double target_pcc;          // whole-data PCC vs human scores
+  double action_bias_sd;      // sd of the model's fixed misjudgement of each action
+  // The paper's Table II rows for this model: the calibration targets
+  // (whole is fitted; uncertain and certain are predictions of the twin).
+  PublishedLlmRow whole, uncertain, certain;
 };
 
 std::span<const SimLlmPreset> SimLlmPresets();
@@ -30,9 +40,5 @@ const SimLlmPreset* FindSimLlmPreset(std::string_view name);
 // Probabilities of A..E, summing to 1.
 std::array<double, 5> SimulatedAnswerProbabilities(const SimLlmPreset& preset, const core::Scene& scene,
                                                    core::Action action);
-
-// True when the calibration targets are assumed (the paper's Table II was
-// not available offline); see sim_llm.cc.
-bool SimLlmTargetsAreAssumed();
 
 }  // namespace grace::data

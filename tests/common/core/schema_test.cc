@@ -97,6 +97,32 @@ TEST(Schema, RobotsAndActionsParse) {
   EXPECT_FALSE(ParseAction("juggling").ok());
 }
 
+TEST(Schema, ParseActionAcceptsTheNamesTheFilesAndToolsWrite) {
+  EXPECT_EQ(ParseAction("Carry drinks").value(), Action::kCarryDrinks);
+  EXPECT_EQ(ParseAction("carry drinks").value(), Action::kCarryDrinks);
+  EXPECT_EQ(ParseAction("carry-drinks").value(), Action::kCarryDrinks);
+  EXPECT_EQ(ParseAction("carry small objects (plates, toys)").value(), Action::kCarrySmallObjects);
+  EXPECT_EQ(ParseAction("Starting_Conversation").value(), Action::kStartingConversation);
+  // MANNERS-DB's shared 8th column: resolved by the scene, refused without one.
+  for (const char* shared : {"Cleaning (Picking up stuff) / Starting conversation", "cleaning_or_starting_conversation",
+                             "CLEANING_OR_STARTING_CONVERSATION"}) {
+    EXPECT_TRUE(IsSharedSlotName(shared)) << shared;
+    EXPECT_EQ(ParseAction(shared, true).value(), Action::kCleaning) << shared;
+    EXPECT_EQ(ParseAction(shared, false).value(), Action::kStartingConversation) << shared;
+    auto bare = ParseAction(shared);
+    ASSERT_FALSE(bare.ok()) << shared;
+    EXPECT_EQ(bare.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(bare.status().message().find("circle scenes"), std::string::npos) << bare.status().message();
+  }
+  EXPECT_FALSE(IsSharedSlotName("cleaning"));
+  // The scene only matters for the shared name.
+  EXPECT_EQ(ParseAction("cleaning", false).value(), Action::kCleaning);
+  auto unknown = ParseAction("juggling", true);
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_NE(unknown.status().message().find("'juggling'"), std::string::npos);
+  EXPECT_NE(unknown.status().message().find("carry_drinks"), std::string::npos);
+}
+
 TEST(Schema, ScoresMustBeOneToFive) {
   EXPECT_TRUE(ValidateScore(1, "s").ok());
   EXPECT_TRUE(ValidateScore(5, "s").ok());

@@ -307,7 +307,8 @@ TEST(Twin, DisagreementFollowsTheRealMannersDbDirections) {
   room.features[28] = 1;
   ASSERT_TRUE(core::ValidateScene(room).ok()) << core::ValidateScene(room).message();
   EXPECT_EQ(DisagreementFeatures(room)[0], 1.0);  // empty
-  EXPECT_GT(DisagreementLevel(room, core::Action::kCarryWarmFood), 1.5);
+  // Gain 2.5 (generator version 3): the empty-room food level is ~1.44.
+  EXPECT_GT(DisagreementLevel(room, core::Action::kCarryWarmFood), 1.3);
   EXPECT_LT(DisagreementLevel(room, core::Action::kVacuumCleaning), 1.0);
   // Arrow scenes are disputed more than circle scenes, all else equal.
   core::Scene arrow = room;

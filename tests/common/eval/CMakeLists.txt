@@ -16,3 +16,15 @@ add_test(NAME ml_gate_sklearn_parity
                  --data ${GRACE_MANNERSDB_DIR}/not_normallized.csv
                  --work ${CMAKE_CURRENT_BINARY_DIR}/parity)
 set_tests_properties(ml_gate_sklearn_parity PROPERTIES TIMEOUT 600 LABELS "parity" SKIP_RETURN_CODE 77)
+
+# `grace reproduce --quick` (tools/grace/cmd_reproduce.cc, common/eval/reproduce.cc):
+# every figure file is written and every number of the paper's tables appears
+# in the report (read from the paper's LaTeX). Needs the real MANNERS-DB and
+# python3-matplotlib; skips (77) without the data.
+add_test(NAME eval_reproduce_quick
+         COMMAND ${GRACE_DEBIAN_PYTHON} ${eval_test_dir}/reproduce_quick_test.py
+                 --grace $<TARGET_FILE:grace>
+                 --paper ${PROJECT_SOURCE_DIR}/../shared/paper/000_0cc6a24e3a0ff059.txt
+                 --mannersdb ${GRACE_MANNERSDB_DIR}
+                 --work ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(eval_reproduce_quick PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)

@@ -233,12 +233,18 @@ StatusOr<grace::v1::AssessRequest> AssessRequestFromJson(const json& j, std::str
   if (!text.empty() && req.explanation().labels_size() == 0) req.mutable_explanation()->set_text(text);
   if (j.contains("actions") && j["actions"].is_array()) {
     for (const auto& a : j["actions"]) {
-      auto action = core::ParseAction(a.is_string() ? a.get<std::string>() : a.dump());
+      auto action = core::ParseAction(a.is_string() ? a.get<std::string>() : a.dump(), SceneUsesCircle(req.scene()));
       if (!action.ok()) return InvalidArgument(where + ".actions: " + action.status().message());
       req.add_actions(api::ActionToProto(*action));
     }
   }
   return req;
+}
+
+std::optional<bool> SceneUsesCircle(const grace::v1::Scene& scene) {
+  auto parsed = api::SceneFromProtoUnvalidated(scene, "scene");
+  if (!parsed.ok()) return std::nullopt;
+  return parsed->using_circle();
 }
 
 StatusOr<SceneFile> ReadSceneFile(const std::string& path) {

@@ -5,6 +5,7 @@
 // one request: the first row's features and, when present, its explanation.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -40,5 +41,10 @@ StatusOr<grace::v1::AssessRequest> AssessRequestFromJson(const nlohmann::json& o
 // Scene ids listed in a file, for --only: a CSV with a stamp_id, scene_id or
 // Stamp column (e.g. the MANNERS-DB LLM result files), or one id per line.
 StatusOr<std::vector<std::string>> ReadSceneIds(const std::string& path);
+
+// Whether the scene is a circle scene, when its features say (they may be
+// incomplete before validation): resolves MANNERS-DB's shared 8th action
+// name in core::ParseAction.
+std::optional<bool> SceneUsesCircle(const grace::v1::Scene& scene);
 
 }  // namespace grace::client

@@ -91,7 +91,7 @@ StatusOr<grace::v1::AssessRequest> AssessRequestFromFlags(const SceneFlags& a) {
     req.mutable_explanation()->set_text(a.text);
   }
   for (const std::string& name : a.actions) {
-    auto action = core::ParseAction(name);
+    auto action = core::ParseAction(name, SceneUsesCircle(req.scene()));
     if (!action.ok()) return InvalidArgument("--action: " + action.status().message());
     req.add_actions(api::ActionToProto(*action));
   }
