@@ -103,6 +103,25 @@ inline constexpr int kScenesPerAnnotator = 10;
 // sources, like real MANNERS-DB's 0.383. The actions' own deviations (food
 // and drinks in an empty room split people, floor cleaning does not) are
 // kept at the real size.
+//
+// Version 3 (the paper's figures at hand): the paragraph above is version
+// 2's reasoning, kept for its measurements. Version 3 fits two numbers to
+// the paper instead of assuming one. (a) kDisagreementLatentSd: a per-scene
+// log disagreement the features do not show (mean-preserving, so the mean
+// variance stays calibrated); real scenes differ in ways the 29 features
+// miss (the image itself), and without it the twin's clusters are too
+// close (mean log-variance gap 0.2 at gain 1-3 against the paper's 0.84).
+// (b) kDisagreementGain: the feature-driven part, lowered from the assumed
+// 5 until the gate is near Table I's right side. Offline search
+// (`grace data calibrate --disagreement-gain G`, the latent sd via
+// TwinOptions, seed-1 resampled twin, mean_a ln(var_a + 0.01)):
+//   gain 5, sd 0:   log-var certain -0.54, uncertain 0.11, whole -0.29
+//                   (close) but gate 0.66 (too high);
+//   gain 2-3, sd 0: gate ~0.55 but clusters -0.36 / -0.13 (too close);
+//   gain 2.5, sd 0.3: -0.59 +- 0.55 / 0.14 +- 0.41 / -0.31 +- 0.61 (paper
+//                   -0.59 +- 0.41 / 0.25 +- 0.36 / -0.31 +- 0.56) and gate
+//                   LR 0.58, SVM 0.58 (grace reproduce --quick; paper 0.56
+//                   / 0.55). Chosen.
 GRACE_TWIN_PARAM double kDisagreementGain = 2.5;
 GRACE_TWIN_PARAM double kDisagreementActionGain = 1.0;
 // Version 3: sd of a per-scene latent log disagreement the features do not
