@@ -17,9 +17,21 @@ constexpr std::array<CategorySpec, kCategoryCount> kCategories{{
     {Category::kCrowd, "crowd", "empty", "crowded"},
 }};
 
+constexpr std::array<CategoryQuestion, kCategoryCount> kQuestions{{
+    {"Are the people busy right now?", -1},
+    {"Could what the robot does here be dangerous?", -1},
+    {"Is the robot facing the people?", +1},
+    {"Is the robot's working area small?", -1},
+    {"Is the robot capable of doing this well?", +1},
+    {"Is the robot too close to someone?", -1},
+    {"Is the room crowded?", -1},
+}};
+
 }  // namespace
 
 std::span<const CategorySpec, kCategoryCount> Categories() { return kCategories; }
+
+CategoryQuestion QuestionFor(Category category) { return kQuestions[static_cast<size_t>(category)]; }
 
 StatusOr<Category> ParseCategory(std::string_view key) {
   for (const auto& c : kCategories) {

@@ -33,6 +33,15 @@ struct CategorySpec {
 };
 
 std::span<const CategorySpec, kCategoryCount> Categories();
+
+// A short yes/no question a person can answer about one category, and the
+// pole (+1 or -1) that "yes" means. Phrased the way people complain ("too
+// close", "busy") so the yes answer is the one that changes scores.
+struct CategoryQuestion {
+  std::string_view text;
+  int yes_pole;
+};
+CategoryQuestion QuestionFor(Category category);
 StatusOr<Category> ParseCategory(std::string_view key);
 
 // The value of an explanation that mentions nothing, and the E_noise input

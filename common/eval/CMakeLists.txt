@@ -9,6 +9,7 @@ add_library(grace_eval STATIC
   corrector_training.cc
   gate_search.cc
   gate_training.cc
+  interactive_eval.cc
   kmeans.cc
   llm_eval.cc
   llm_scores.cc
@@ -22,5 +23,5 @@ add_library(grace_eval STATIC
 set_source_files_properties(approaches.cc corrector_training.cc llm_eval.cc llm_scores.cc regression_metrics.cc
                             score_cv.cc score_training.cc PROPERTIES COMPILE_OPTIONS "-O3")
 target_link_libraries(grace_eval
-  PUBLIC grace_core grace_data grace_data_llm_results grace_ml_gate grace_ml_nn Eigen3::Eigen
+  PUBLIC grace_core grace_data grace_data_llm_results grace_ml_gate grace_ml_nn grace_memory Eigen3::Eigen
          nlohmann_json::nlohmann_json Threads::Threads)

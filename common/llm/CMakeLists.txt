@@ -3,7 +3,6 @@
 # explanation labeller. No gRPC in its headers.
 file(GLOB grace_llm_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_library(grace_llm STATIC ${grace_llm_sources})
-target_include_directories(grace_llm PRIVATE ${HIREDIS_INCLUDE_DIR})
 target_link_libraries(grace_llm PUBLIC grace_core grace_data_sim_llm grace_data_llm_results
-  PRIVATE ${HIREDIS_LIBRARY} SQLite::SQLite3 CURL::libcurl
+  PRIVATE grace_store CURL::libcurl
   PUBLIC spdlog::spdlog fmt::fmt prometheus-cpp::core nlohmann_json::nlohmann_json)

@@ -1,6 +1,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/llm/l2_cache.h"
+#include "common/store/store_spec.h"
 
 namespace grace::llm {
 
@@ -37,38 +38,13 @@ StatusOr<CacheRecord> ParseRecord(std::string_view json, std::string_view where)
 }
 
 StatusOr<std::unique_ptr<L2Cache>> OpenL2Cache(std::string_view spec) {
-  if (spec.empty() || spec == "none") return std::unique_ptr<L2Cache>();
-  if (spec.rfind("sqlite:", 0) == 0) {
-    std::string path(spec.substr(7));
-    if (path.empty()) return InvalidArgument("--cache-l2 sqlite: needs a path (sqlite:/var/cache/grace/llm.sqlite)");
-    return OpenSqliteCache(path);
+  GRACE_ASSIGN_OR_RETURN(const store::StoreSpec parsed, store::ParseStoreSpec(spec, "--cache-l2"));
+  switch (parsed.kind) {
+    case store::StoreSpec::Kind::kNone: return std::unique_ptr<L2Cache>();
+    case store::StoreSpec::Kind::kSqlite: return OpenSqliteCache(parsed.path);
+    case store::StoreSpec::Kind::kRedis: return OpenRedisCache(parsed.host, parsed.port, parsed.db);
   }
-  if (spec.rfind("redis://", 0) == 0) {
-    std::string rest(spec.substr(8));
-    int db = 0;
-    if (auto slash = rest.find('/'); slash != std::string::npos) {
-      try {
-        db = std::stoi(rest.substr(slash + 1));
-      } catch (...) {
-        return InvalidArgument("--cache-l2 '" + std::string(spec) + "': database after '/' must be a number");
-      }
-      rest = rest.substr(0, slash);
-    }
-    auto colon = rest.rfind(':');
-    std::string host = colon == std::string::npos ? rest : rest.substr(0, colon);
-    int port = 6379;
-    if (colon != std::string::npos) {
-      try {
-        port = std::stoi(rest.substr(colon + 1));
-      } catch (...) {
-        return InvalidArgument("--cache-l2 '" + std::string(spec) + "': port must be a number");
-      }
-    }
-    if (host.empty()) return InvalidArgument("--cache-l2 '" + std::string(spec) + "' has no host");
-    return OpenRedisCache(host, port, db);
-  }
-  return InvalidArgument("--cache-l2 '" + std::string(spec) +
-                         "' is not one of none, sqlite:PATH, redis://HOST:PORT[/DB]");
+  return std::unique_ptr<L2Cache>();
 }
 
 }  // namespace grace::llm

@@ -9,6 +9,7 @@
 #include "common/api/model_info.h"
 #include "common/api/scores.h"
 #include "common/core/explanation.h"
+#include "common/ml/nn/whatif.h"
 #include "common/rpc/grpc_status.h"
 
 namespace grace::services::autoencoder {
@@ -57,19 +58,20 @@ grpc::Status NotLoaded() {
   return grpc::Status(grpc::StatusCode::UNAVAILABLE, "autoencoder model is not loaded yet (see --model)");
 }
 
-}  // namespace
-
-Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest& request,
-                    grace::v1::CorrectResponse* response) {
-  const int n = request.items_size();
-  const int slots = model.slot_count();
-  Eigen::MatrixXf scores(n, slots);
-  Eigen::MatrixXf labels(n, core::kCategoryCount);
-  std::vector<std::vector<core::Action>> actions(n);
+// The LLM scores and explanation labels of a Correct or Whatif request, one
+// row per item.
+template <typename Items>
+Status ReadCorrectionInputs(const ml::GraceModel& model, const Items& items, Eigen::MatrixXf* scores,
+                            Eigen::MatrixXf* labels, std::vector<std::vector<core::Action>>* actions) {
+  const int n = items.size();
+  scores->resize(n, model.slot_count());
+  labels->resize(n, core::kCategoryCount);
+  actions->assign(static_cast<size_t>(n), {});
   for (int i = 0; i < n; ++i) {
-    const auto& item = request.items(i);
+    const auto& item = items.Get(i);
     const std::string where = "items[" + std::to_string(i) + "]";
-    GRACE_RETURN_IF_ERROR(ReadModelScores(item.llm_scores(), model, where + ".llm_scores", &scores, i, &actions[i]));
+    GRACE_RETURN_IF_ERROR(
+        ReadModelScores(item.llm_scores(), model, where + ".llm_scores", scores, i, &(*actions)[i]));
     const auto& explanation = item.explanation();
     if (explanation.labels_size() == 0 && !explanation.text().empty()) {
       return InvalidArgument(where +
@@ -78,8 +80,24 @@ Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest
     }
     GRACE_ASSIGN_OR_RETURN(const core::Labels parsed,
                            api::LabelsFromProto(explanation.labels(), where + ".explanation.labels"));
-    for (int c = 0; c < core::kCategoryCount; ++c) labels(i, c) = static_cast<float>(parsed[c]);
+    for (int c = 0; c < core::kCategoryCount; ++c) (*labels)(i, c) = static_cast<float>(parsed[c]);
   }
+  return Status::Ok();
+}
+
+std::string_view PoleWord(core::Category category, int pole) {
+  const core::CategorySpec& spec = core::Categories()[static_cast<size_t>(category)];
+  return pole > 0 ? spec.positive : spec.negative;
+}
+
+}  // namespace
+
+Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest& request,
+                    grace::v1::CorrectResponse* response) {
+  const int n = request.items_size();
+  Eigen::MatrixXf scores, labels;
+  std::vector<std::vector<core::Action>> actions;
+  GRACE_RETURN_IF_ERROR(ReadCorrectionInputs(model, request.items(), &scores, &labels, &actions));
   response->set_model_id(model.model_id());
   if (n == 0) return Status::Ok();
   const ml::GraceModel::Output out = model.CorrectScenes(scores, labels);
@@ -134,6 +152,45 @@ Status ExplainBatch(const ml::GraceModel& model, const grace::v1::ExplainRequest
   return Status::Ok();
 }
 
+Status WhatifBatch(const ml::GraceModel& model, const grace::v1::WhatifRequest& request,
+                   grace::v1::WhatifResponse* response) {
+  if (!model.has_explanations()) {
+    return FailedPrecondition("the loaded autoencoder model " + model.model_id() + " (variant " +
+                              model.metadata().value("variant", std::string("?")) +
+                              ") takes no explanation, so no question changes its scores; serve a GRACE artifact");
+  }
+  const int n = request.items_size();
+  Eigen::MatrixXf scores, labels;
+  std::vector<std::vector<core::Action>> actions;
+  GRACE_RETURN_IF_ERROR(ReadCorrectionInputs(model, request.items(), &scores, &labels, &actions));
+  response->set_model_id(model.model_id());
+  if (n == 0) return Status::Ok();
+  const std::vector<ml::WhatifResult> results = ml::Whatif(model, scores, labels);
+  if (static_cast<int>(results.size()) != n) {
+    return Internal("autoencoder returned no what-if output for " + std::to_string(n) + " rows");
+  }
+  response->mutable_items()->Reserve(n);
+  for (int i = 0; i < n; ++i) {
+    const ml::WhatifResult& r = results[static_cast<size_t>(i)];
+    auto* item = response->add_items();
+    AddScores(r.current, 0, actions[i], item->mutable_current_scores());
+    for (const ml::WhatifQuestion& q : r.questions) {
+      auto* question = item->add_questions();
+      question->set_category(api::CategoryToProto(q.category));
+      question->set_text(std::string(core::QuestionFor(q.category).text));
+      question->set_expected_change(q.expected_change);
+      for (const ml::WhatifAnswer& a : q.answers) {
+        auto* answer = question->add_answers();
+        answer->set_pole(a.pole > 0 ? grace::v1::POLE_POSITIVE : grace::v1::POLE_NEGATIVE);
+        answer->set_label(std::string(PoleWord(q.category, a.pole)));
+        answer->set_probability(a.probability);
+        AddScores(a.scores, 0, actions[i], answer->mutable_scores());
+      }
+    }
+  }
+  return Status::Ok();
+}
+
 AutoencoderService::AutoencoderService(std::string model_path, rpc::Metrics* metrics)
     : model_(std::move(model_path), &ml::GraceModel::Load,
              [](const ml::GraceModel& m) { return m.model_id(); }, metrics) {}
@@ -153,6 +210,15 @@ grpc::ServerUnaryReactor* AutoencoderService::Explain(grpc::CallbackServerContex
   auto* reactor = context->DefaultReactor();
   const auto loaded = model_.current();
   reactor->Finish(loaded ? rpc::ToGrpc(ExplainBatch(*loaded->model, *request, response)) : NotLoaded());
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* AutoencoderService::Whatif(grpc::CallbackServerContext* context,
+                                                     const grace::v1::WhatifRequest* request,
+                                                     grace::v1::WhatifResponse* response) {
+  auto* reactor = context->DefaultReactor();
+  const auto loaded = model_.current();
+  reactor->Finish(loaded ? rpc::ToGrpc(WhatifBatch(*loaded->model, *request, response)) : NotLoaded());
   return reactor;
 }
 

@@ -26,6 +26,9 @@ Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest
                     grace::v1::CorrectResponse* response);
 Status ExplainBatch(const ml::GraceModel& model, const grace::v1::ExplainRequest& request,
                     grace::v1::ExplainResponse* response);
+// Value-of-information questions (ml::Whatif) with their texts.
+Status WhatifBatch(const ml::GraceModel& model, const grace::v1::WhatifRequest& request,
+                   grace::v1::WhatifResponse* response);
 
 class AutoencoderService final : public grace::v1::AutoencoderService::CallbackService {
  public:
@@ -42,6 +45,8 @@ class AutoencoderService final : public grace::v1::AutoencoderService::CallbackS
                                     grace::v1::CorrectResponse* response) override;
   grpc::ServerUnaryReactor* Explain(grpc::CallbackServerContext* context, const grace::v1::ExplainRequest* request,
                                     grace::v1::ExplainResponse* response) override;
+  grpc::ServerUnaryReactor* Whatif(grpc::CallbackServerContext* context, const grace::v1::WhatifRequest* request,
+                                   grace::v1::WhatifResponse* response) override;
   grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context,
                                          const grace::v1::GetModelInfoRequest* request,
                                          grace::v1::ModelInfo* response) override;

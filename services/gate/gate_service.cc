@@ -36,18 +36,24 @@ Status ClassifyScenes(const ml::GatePredictor& model, const grace::v1::ClassifyR
   if (n == 0) return Status::Ok();
   // The encoding training used (core::ModelFeatures): a MANNERS-DB gate
   // reads the 29 features and ignores the robot.
-  const std::vector<double> p = model.PredictUncertainProbability(ml::ModelFeatureMatrix(scenes, model.kind()));
+  const Eigen::MatrixXd x = ml::ModelFeatureMatrix(scenes, model.kind());
+  const std::vector<double> p = model.PredictUncertainProbability(x);
   if (static_cast<int>(p.size()) != n) {
     return Internal("gate model returned " + std::to_string(p.size()) + " probabilities for " + std::to_string(n) +
                     " scenes");
   }
   const double threshold = model.threshold();
+  const Eigen::MatrixXd scaled = request.return_scaled_features() ? model.ScaleFeatures(x) : Eigen::MatrixXd();
   response->mutable_results()->Reserve(n);
   for (int i = 0; i < n; ++i) {
     auto* result = response->add_results();
     result->set_scene_id(request.scenes(i).scene_id());
     result->set_p_uncertain(p[i]);
     result->set_label(p[i] >= threshold ? grace::v1::CERTAINTY_UNCERTAIN : grace::v1::CERTAINTY_CERTAIN);
+    if (scaled.rows() == n) {
+      result->mutable_scaled_features()->Reserve(static_cast<int>(scaled.cols()));
+      for (Eigen::Index c = 0; c < scaled.cols(); ++c) result->add_scaled_features(scaled(i, c));
+    }
   }
   return Status::Ok();
 }

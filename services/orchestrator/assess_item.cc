@@ -11,6 +11,9 @@ void AssessItem::Reset() {
   actions.clear();
   llm_scores = core::SlotScores();
   explanation.Clear();
+  gate_features.clear();
+  explanation_source = grace::v1::EXPLANATION_SOURCE_REQUEST;
+  memory_ids.clear();
 }
 
 Status PrepareItem(AssessItem* item) {

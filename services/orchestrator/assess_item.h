@@ -32,6 +32,11 @@ struct AssessItem {
   // (explanation_used): the seven labels, converted once, from the request's
   // labels or from the LLM's labelling of its free text.
   google::protobuf::RepeatedPtrField<grace::v1::ExplanationLabel> explanation;
+  // Interaction (interaction.h): the gate's scaled features (when memory
+  // asked for them), where the explanation came from, the memories used.
+  std::vector<double> gate_features;
+  grace::v1::ExplanationSource explanation_source = grace::v1::EXPLANATION_SOURCE_REQUEST;
+  std::vector<std::string> memory_ids;
 
   // Back to the state before validation (keeps request / response).
   void Reset();

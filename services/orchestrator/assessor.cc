@@ -57,8 +57,9 @@ class ChunkedRun : public std::enable_shared_from_this<ChunkedRun> {
 
 }  // namespace
 
-Assessor::Assessor(Backends* backends, AssessOptions options, prometheus::Registry* registry)
-    : backends_(backends), options_(options) {
+Assessor::Assessor(Backends* backends, AssessOptions options, prometheus::Registry* registry,
+                   Interaction* interaction)
+    : backends_(backends), options_(options), interaction_(interaction) {
   if (registry != nullptr) {
     auto& family = prometheus::BuildCounter()
                        .Name("grace_route_total")

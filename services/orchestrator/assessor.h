@@ -32,13 +32,18 @@ struct AssessOptions {
   int stream_window = 64;
 };
 
+class Interaction;
+
 class Assessor {
  public:
-  // backends must outlive the assessor; registry may be null.
-  Assessor(Backends* backends, AssessOptions options, prometheus::Registry* registry);
+  // backends (and interaction, when given) must outlive the assessor;
+  // registry may be null. Without interaction: no questions, no memory.
+  Assessor(Backends* backends, AssessOptions options, prometheus::Registry* registry,
+           Interaction* interaction = nullptr);
 
   const AssessOptions& options() const { return options_; }
   Backends& backends() { return *backends_; }
+  Interaction* interaction() { return interaction_; }
 
   // The client's deadline, or now + backend_timeout when it set none.
   Deadline DeadlineFor(const grpc::CallbackServerContext& context) const {
@@ -57,6 +62,7 @@ class Assessor {
  private:
   Backends* backends_;
   AssessOptions options_;
+  Interaction* interaction_;
   std::array<prometheus::Counter*, 4> routes_{};
 };
 

@@ -8,6 +8,7 @@
 #include "common/api/convert.h"
 #include "common/api/scores.h"
 #include "services/orchestrator/assessor.h"
+#include "services/orchestrator/interaction.h"
 
 namespace grace::services::orchestrator {
 namespace {
@@ -35,6 +36,7 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
     for (AssessItem* item : items_) {
       item->Reset();
       item->status = PrepareItem(item);
+      if (item->status.ok() && interaction_) item->status = interaction_->Check(*item->request);
       if (item->status.ok()) valid_.push_back(item);
     }
     if (valid_.empty()) return Finish();
@@ -57,6 +59,7 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
     // One actions list serves the whole group; mixed lists ask for every
     // action and keep the ones each item wants.
     if (same_actions) *score.mutable_actions() = valid_.front()->request->actions();
+    if (interaction_) classify.set_return_scaled_features(interaction_->WantsFeatures(valid_));
     Invoke(backends_, deadline_, gate_call_, [self](auto&) { self->JoinFirstStage(); });
     Invoke(backends_, deadline_, llm_call_, [self](auto&) { self->JoinFirstStage(); });
   }
@@ -93,14 +96,17 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
       r->set_gate_model_id(classified.model_id());
       r->set_llm_model_id(scored.model_id());
       api::SlotScoresToProto(item->llm_scores, item->actions, r->mutable_llm_scores());
+      const auto& features = classified.results(i).scaled_features();
+      item->gate_features.assign(features.begin(), features.end());
       if (classified.results(i).label() != grace::v1::CERTAINTY_UNCERTAIN) {
         r->set_route(grace::v1::ROUTE_CERTAIN);
         *r->mutable_final_scores() = r->llm_scores();
-      } else if (!item->has_explanation()) {
+      } else if (!item->has_explanation() && !(interaction_ && interaction_->Recall(item))) {
         r->set_route(grace::v1::ROUTE_UNCERTAIN_NEEDS_EXPLANATION);
         *r->mutable_final_scores() = r->llm_scores();
         r->set_provisional(true);
         r->set_explanation_request(ExplanationRequestText(item->scene));
+        to_ask_.push_back(item);
       } else {
         to_correct_.push_back(item);
       }
@@ -260,6 +266,8 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
       *r->mutable_final_scores() = r->corrected_scores();
       r->set_autoencoder_model_id(call.response.model_id());
       *r->mutable_explanation_used() = item->explanation;
+      r->set_explanation_source(item->explanation_source);
+      for (const std::string& id : item->memory_ids) r->add_memory_ids(id);
     }
     JoinCorrect();
   }
@@ -274,6 +282,14 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
   }
 
   void Finish() {
+    // Questions for the scenes that ask, then memory: the last stages.
+    if (interaction_ && !to_ask_.empty()) {
+      auto self = shared_from_this();
+      std::vector<AssessItem*> ask;
+      ask.swap(to_ask_);
+      return interaction_->Ask(std::move(ask), deadline_, [self] { self->Finish(); });
+    }
+    if (interaction_) interaction_->Finish(items_);
     for (AssessItem* item : items_) {
       if (item->status.ok()) {
         assessor_->CountRoute(item->response->route());
@@ -300,6 +316,8 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
   std::function<void()> done_;
   std::vector<AssessItem*> valid_;       // passed validation
   std::vector<AssessItem*> to_correct_;  // uncertain, with an explanation
+  std::vector<AssessItem*> to_ask_;      // uncertain, asking a person
+  Interaction* interaction_ = assessor_->interaction();
   std::atomic<int> first_stage_pending_{0};
   std::atomic<int> second_stage_pending_{0};
   std::atomic<int> corrections_pending_{0};

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include "common/rpc/server.h"
+#include "services/orchestrator/interaction_flags.h"
 #include "services/orchestrator/orchestrator_service.h"
 
 int main(int argc, char** argv) {
@@ -42,6 +43,8 @@ int main(int argc, char** argv) {
       ->envname("GRACE_STREAM_WINDOW")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
+  grace::services::orchestrator::InteractionOptions interaction_options;
+  grace::services::orchestrator::AddInteractionFlags(app, interaction_options);
   CLI11_PARSE(app, argc, argv);
   assess.backend_timeout = std::chrono::milliseconds(backend_timeout_ms);
   grace::rpc::SetupLogging("grace-orchestrator", options.log_level);
@@ -52,8 +55,15 @@ int main(int argc, char** argv) {
     spdlog::critical("{}", backends.status().message());
     return 2;
   }
+  auto interaction = grace::services::orchestrator::Interaction::Create(backends->get(), interaction_options,
+                                                                       server.metrics().registry().get());
+  if (!interaction.ok()) {
+    spdlog::critical("{}", interaction.status().message());
+    return 2;
+  }
   grace::services::orchestrator::OrchestratorService service(std::move(*backends), assess,
-                                                             server.metrics().registry().get());
+                                                             server.metrics().registry().get(),
+                                                             std::move(*interaction));
   server.AddService(&service);
   if (auto s = server.Start(); !s.ok()) {
     spdlog::critical("{}", s.message());

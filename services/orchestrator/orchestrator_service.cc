@@ -3,6 +3,7 @@
 #include <memory>
 #include <vector>
 
+#include "common/api/convert.h"
 #include "common/rpc/grpc_status.h"
 #include "services/orchestrator/assess_stream.h"
 #include "services/orchestrator/explain.h"
@@ -16,11 +17,19 @@ int64_t NowUnixMs() {
       .count();
 }
 
+std::unique_ptr<Interaction> DefaultInteraction(Backends* backends, prometheus::Registry* registry) {
+  // The defaults open no store, so this cannot fail.
+  auto interaction = Interaction::Create(backends, InteractionOptions{}, registry);
+  return interaction.ok() ? std::move(*interaction) : nullptr;
+}
+
 }  // namespace
 
 OrchestratorService::OrchestratorService(std::unique_ptr<Backends> backends, AssessOptions options,
-                                         prometheus::Registry* registry)
-    : backends_(std::move(backends)), assessor_(backends_.get(), options, registry),
+                                         prometheus::Registry* registry, std::unique_ptr<Interaction> interaction)
+    : backends_(std::move(backends)),
+      interaction_(interaction ? std::move(interaction) : DefaultInteraction(backends_.get(), registry)),
+      assessor_(backends_.get(), options, registry, interaction_.get()),
       started_at_unix_ms_(NowUnixMs()) {
   SetMessageAllocatorFor_Assess(&assess_messages_);
   SetMessageAllocatorFor_AssessBatch(&batch_messages_);
@@ -77,6 +86,36 @@ grpc::ServerUnaryReactor* OrchestratorService::GetModelInfo(grpc::CallbackServer
   auto* reactor = context->DefaultReactor();
   CollectModelInfo(*backends_, assessor_.DeadlineFor(*context), started_at_unix_ms_, response,
                    [reactor] { reactor->Finish(grpc::Status::OK); });
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* OrchestratorService::ForgetUser(grpc::CallbackServerContext* context,
+                                                          const grace::v1::ForgetUserRequest* request,
+                                                          grace::v1::ForgetUserResponse* response) {
+  auto* reactor = context->DefaultReactor();
+  auto removed = interaction_->Forget(request->user_id());
+  if (removed.ok()) response->set_removed(*removed);
+  reactor->Finish(rpc::ToGrpc(removed.status()));
+  return reactor;
+}
+
+grpc::ServerUnaryReactor* OrchestratorService::ListMemory(grpc::CallbackServerContext* context,
+                                                          const grace::v1::ListMemoryRequest* request,
+                                                          grace::v1::ListMemoryResponse* response) {
+  auto* reactor = context->DefaultReactor();
+  auto records = interaction_->List(request->user_id());
+  if (records.ok()) {
+    for (const memory::MemoryRecord& r : *records) {
+      auto* e = response->add_entries();
+      e->set_id(r.id);
+      e->set_user_id(r.user_id);
+      e->set_scene_id(r.scene_id);
+      for (double f : r.features) e->add_features(f);
+      api::LabelsToProto(r.labels, std::nullopt, e->mutable_labels());
+      e->set_created_at_unix_ms(r.created_unix_ms);
+    }
+  }
+  reactor->Finish(rpc::ToGrpc(records.status()));
   return reactor;
 }
 

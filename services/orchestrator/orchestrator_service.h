@@ -14,13 +14,16 @@
 #include "grace/v1/orchestrator.grpc.pb.h"
 #include "services/orchestrator/assessor.h"
 #include "services/orchestrator/backends.h"
+#include "services/orchestrator/interaction.h"
 
 namespace grace::services::orchestrator {
 
 class OrchestratorService final : public grace::v1::OrchestratorService::CallbackService {
  public:
-  // registry may be null (no metrics).
-  OrchestratorService(std::unique_ptr<Backends> backends, AssessOptions options, prometheus::Registry* registry);
+  // registry may be null (no metrics). Without interaction: questions on,
+  // memory off (InteractionOptions defaults).
+  OrchestratorService(std::unique_ptr<Backends> backends, AssessOptions options, prometheus::Registry* registry,
+                      std::unique_ptr<Interaction> interaction = nullptr);
 
   grpc::ServerUnaryReactor* Assess(grpc::CallbackServerContext* context, const grace::v1::AssessRequest* request,
                                    grace::v1::AssessResponse* response) override;
@@ -35,9 +38,16 @@ class OrchestratorService final : public grace::v1::OrchestratorService::Callbac
   grpc::ServerUnaryReactor* GetModelInfo(grpc::CallbackServerContext* context,
                                          const grace::v1::GetModelInfoRequest* request,
                                          grace::v1::ModelInfo* response) override;
+  grpc::ServerUnaryReactor* ForgetUser(grpc::CallbackServerContext* context,
+                                       const grace::v1::ForgetUserRequest* request,
+                                       grace::v1::ForgetUserResponse* response) override;
+  grpc::ServerUnaryReactor* ListMemory(grpc::CallbackServerContext* context,
+                                       const grace::v1::ListMemoryRequest* request,
+                                       grace::v1::ListMemoryResponse* response) override;
 
  private:
   std::unique_ptr<Backends> backends_;
+  std::unique_ptr<Interaction> interaction_;
   Assessor assessor_;
   int64_t started_at_unix_ms_;
   rpc::ArenaMessageAllocator<grace::v1::AssessRequest, grace::v1::AssessResponse> assess_messages_;

@@ -7,6 +7,8 @@ target_compile_definitions(grace_itest_support PRIVATE GRACE_BINARY_DIR="${PROJE
 
 grace_add_test(integration_routes_test SOURCES routes_test.cc LIBS grace_itest_support)
 grace_add_test(integration_resilience_test SOURCES resilience_test.cc LIBS grace_itest_support)
+# Questions and the preference memory (SQLite, and Redis when redis-server is installed).
+grace_add_test(integration_interactive_test SOURCES interactive_test.cc LIBS grace_itest_support grace_store)
 # Real MANNERS-DB (8 actions) through the stack `grace up --data real` builds.
 grace_add_test(integration_mannersdb_routes_test SOURCES mannersdb_routes_test.cc LIBS grace_itest_support)
 
@@ -31,6 +33,7 @@ add_custom_target(grace_python_protos ALL DEPENDS ${py_files})
 add_dependencies(integration_routes_test grace_python_protos)
 
 # The tests start these processes: build them with the tests.
-foreach(t integration_routes_test integration_resilience_test integration_mannersdb_routes_test)
+foreach(t integration_routes_test integration_resilience_test integration_mannersdb_routes_test
+    integration_interactive_test)
   add_dependencies(${t} grace grace-gate grace-autoencoder grace-llm grace-orchestrator)
 endforeach()

@@ -132,6 +132,11 @@ std::vector<double> GatePredictor::PredictUncertainProbability(const Eigen::Matr
   return p.ok() ? std::move(*p) : std::vector<double>{};
 }
 
+Eigen::MatrixXd GatePredictor::ScaleFeatures(const Eigen::MatrixXd& x) const {
+  if (x.cols() != feature_count()) return {};
+  return model_->scaler().Apply(x);
+}
+
 std::vector<int> GatePredictor::PredictUncertain(const Eigen::MatrixXd& x) const {
   const std::vector<double> p = PredictUncertainProbability(x);
   std::vector<int> out(p.size());

@@ -65,6 +65,10 @@ class GatePredictor {
   // count is wrong or a value is not finite; CheckedPredict says why.
   std::vector<double> PredictUncertainProbability(const Eigen::MatrixXd& x) const;
   StatusOr<std::vector<double>> CheckedPredict(const Eigen::MatrixXd& x) const;
+  // The features as the model sees them (after the artifact's scaler): the
+  // space where the orchestrator's preference memory compares scenes.
+  // Empty when the column count is wrong.
+  Eigen::MatrixXd ScaleFeatures(const Eigen::MatrixXd& x) const;
   // probability >= threshold()
   std::vector<int> PredictUncertain(const Eigen::MatrixXd& x) const;
 

@@ -10,7 +10,8 @@ set(grace_ml_nn_sources
   losses.cc
   mlp.cc
   tensor_io.cc
-  trainer.cc)
+  trainer.cc
+  whatif.cc)
 # The dense-layer products also in an AVX2 + FMA build, chosen at run time
 # when the CPU has both (dense_kernels.h; about 2-3x faster training). A real
 # option: the compiler or the processor may lack it.

@@ -16,3 +16,5 @@ add_test(NAME ml_gate_sklearn_parity
                  --data ${GRACE_MANNERSDB_DIR}/not_normallized.csv
                  --work ${CMAKE_CURRENT_BINARY_DIR}/parity)
 set_tests_properties(ml_gate_sklearn_parity PROPERTIES TIMEOUT 600 LABELS "parity" SKIP_RETURN_CODE 77)
+# grace eval interactive's library on a small generated twin (trains a small GRACE model).
+grace_add_test(interactive_eval_test SOURCES interactive_eval_test.cc LIBS grace_eval grace_data)

@@ -172,6 +172,64 @@ TEST_F(AeServiceTest, ExplainGivesMostLikelyFirstAndMatchesTheModel) {
   }
 }
 
+TEST_F(AeServiceTest, WhatifRanksTheOpenCategoriesAndMatchesTheModel) {
+  LoadAndServe();
+  grace::v1::WhatifRequest req;
+  AddScores(req.add_items()->mutable_llm_scores(), 0.4);
+  auto* known = req.add_items();
+  AddScores(known->mutable_llm_scores(), 1.7);
+  auto* label = known->mutable_explanation()->add_labels();
+  label->set_category(grace::v1::EXPLANATION_CATEGORY_CROWD);
+  label->set_pole(grace::v1::POLE_NEGATIVE);
+  grace::v1::WhatifResponse resp;
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + 5s);
+    const grpc::Status st = stub_->Whatif(&ctx, req, &resp);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+  }
+  EXPECT_EQ(resp.model_id(), "ae-one");
+  ASSERT_EQ(resp.items_size(), 2);
+  EXPECT_EQ(resp.items(0).questions_size(), 7);
+  ASSERT_EQ(resp.items(1).questions_size(), 6);  // crowd is answered
+  const auto loaded = service_->current();
+  const auto& model = loaded->model;
+  for (int i = 0; i < 2; ++i) {
+    const auto& item = resp.items(i);
+    ASSERT_EQ(item.current_scores_size(), 8);
+    for (int q = 0; q < item.questions_size(); ++q) {
+      const auto& question = item.questions(q);
+      EXPECT_NE(question.category(), i == 1 ? grace::v1::EXPLANATION_CATEGORY_CROWD : grace::v1::EXPLANATION_CATEGORY_UNSPECIFIED);
+      EXPECT_FALSE(question.text().empty());
+      if (q > 0) EXPECT_LE(question.expected_change(), item.questions(q - 1).expected_change());
+      ASSERT_EQ(question.answers_size(), 2);
+      // Each answer's scores are the correction with that answer given.
+      const auto& yes = question.answers(0);
+      Eigen::MatrixXf s(1, 8), e = Eigen::MatrixXf::Constant(1, 7, 0.5f);
+      for (int slot = 0; slot < 8; ++slot) s(0, slot) = 1.0f + std::fmod((i == 0 ? 0.4f : 1.7f) + slot * 0.7f, 4.0f);
+      if (i == 1) e(0, 6) = 0.0f;
+      e(0, question.category() - 1) = yes.pole() == grace::v1::POLE_POSITIVE ? 1.0f : 0.0f;
+      const auto expected = model->Correct(s, e);
+      ASSERT_EQ(yes.scores_size(), 8);
+      for (int a = 0; a < 8; ++a) {
+        // slot order, as Correct answers (the request listed them reversed)
+        EXPECT_NEAR(yes.scores(a).score(), expected.scores(0, a), 1e-4);
+      }
+      EXPECT_GT(yes.probability(), 0.0);
+      EXPECT_LT(yes.probability(), 1.0);
+    }
+  }
+  // Free text is refused as in Correct.
+  grace::v1::WhatifRequest text;
+  auto* t = text.add_items();
+  AddScores(t->mutable_llm_scores(), 1.0);
+  t->mutable_explanation()->set_text("too close");
+  grpc::ClientContext ctx;
+  const grpc::Status st = stub_->Whatif(&ctx, text, &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("items[0].explanation"), std::string::npos) << st.error_message();
+}
+
 TEST_F(AeServiceTest, BadInputIsInvalidArgumentNamingTheField) {
   LoadAndServe();
   struct Case {

@@ -27,26 +27,6 @@ std::string Temp(const std::string& name) {
       .string();
 }
 
-std::string FindRedisServer() {
-  for (const char* p : {"/usr/bin/redis-server", "/usr/local/bin/redis-server"}) {
-    if (access(p, X_OK) == 0) return p;
-  }
-  return "";
-}
-
-bool RedisAnswers(int port) {
-  timeval tv{0, 200000};
-  redisContext* c = redisConnectWithTimeout("127.0.0.1", port, tv);
-  if (!c || c->err) {
-    if (c) redisFree(c);
-    return false;
-  }
-  auto* r = static_cast<redisReply*>(redisCommand(c, "PING"));
-  const bool ok = r && r->type == REDIS_REPLY_STATUS;
-  if (r) freeReplyObject(r);
-  redisFree(c);
-  return ok;
-}
 
 std::unique_ptr<grace::v1::LlmService::Stub> Connect(int port) {
   return grace::v1::LlmService::NewStub(

@@ -1,13 +1,17 @@
-// Child processes for tests: grace-llm and redis-server, started with
+// Child processes for tests (grace-llm, redis-server; also used by
+// tests/integration/interactive_test.cc), started with
 // posix_spawn, output to a log file, stopped with SIGTERM by pid.
 #pragma once
 
+#include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <netinet/in.h>
 #include <unistd.h>
+
+#include <hiredis/hiredis.h>
 
 #include <chrono>
 #include <filesystem>
@@ -97,6 +101,28 @@ inline int ReadGrpcPort(const std::string& path, std::chrono::milliseconds timeo
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return -1;
+}
+
+inline std::string FindRedisServer() {
+  for (const char* p : {"/usr/bin/redis-server", "/usr/local/bin/redis-server"}) {
+    if (access(p, X_OK) == 0) return p;
+  }
+  return "";
+}
+
+// True when a redis-server on the loopback port answers PING.
+inline bool RedisAnswers(int port) {
+  timeval tv{0, 200000};
+  redisContext* c = redisConnectWithTimeout("127.0.0.1", port, tv);
+  if (!c || c->err) {
+    if (c) redisFree(c);
+    return false;
+  }
+  auto* r = static_cast<redisReply*>(redisCommand(c, "PING"));
+  const bool ok = r && r->type == REDIS_REPLY_STATUS;
+  if (r) freeReplyObject(r);
+  redisFree(c);
+  return ok;
 }
 
 }  // namespace grace::testing

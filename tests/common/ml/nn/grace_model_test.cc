@@ -12,6 +12,7 @@
 #include "common/ml/nn/grace_model.h"
 #include "common/ml/nn/autoencoder.h"
 #include "common/ml/nn/trainer.h"
+#include "common/ml/nn/whatif.h"
 #include "common/eval/regression_metrics.h"
 
 namespace grace::ml {
@@ -178,6 +179,65 @@ TEST_F(GraceToyTest, ArtifactRoundTripGivesIdenticalOutputs) {
 TEST_F(GraceToyTest, WrongColumnCountGivesEmptyOutput) {
   const auto out = grace_->Correct(Matrix::Constant(2, 9, 3.0f), Matrix::Constant(2, 7, 0.5f));
   EXPECT_EQ(out.scores.size(), 0);
+}
+
+// Value of information on the toy (common/ml/nn/whatif.h): the human_state
+// category sets two slots (0 and 7), every other category one, and the LLM
+// says nothing, so asking about human_state changes the scores most.
+TEST_F(GraceToyTest, WhatifRanksTheCategoryThatMovesMostScoresFirst) {
+  const Matrix llm = Matrix::Constant(1, kSlots, 3.2f);
+  const Matrix unknown = Matrix::Constant(1, core::kCategoryCount, 0.5f);
+  const auto results = Whatif(*grace_, llm, unknown);
+  ASSERT_EQ(results.size(), 1u);
+  const WhatifResult& r = results[0];
+  ASSERT_EQ(r.questions.size(), 7u);
+  EXPECT_EQ(r.questions[0].category, core::Category::kHumanState);
+  for (size_t k = 1; k < r.questions.size(); ++k) {
+    EXPECT_GE(r.questions[k - 1].expected_change, r.questions[k].expected_change);
+  }
+  for (const WhatifQuestion& q : r.questions) {
+    const int c = static_cast<int>(q.category);
+    EXPECT_EQ(q.answers[0].pole, core::QuestionFor(q.category).yes_pole);
+    EXPECT_EQ(q.answers[1].pole, -q.answers[0].pole);
+    EXPECT_NEAR(q.answers[0].probability + q.answers[1].probability, 1.0, 1e-9);
+    EXPECT_GT(q.expected_change, 0.3) << c;
+    // The answer sets its slot's score: +1 pole -> 5, -1 pole -> 1.
+    for (const WhatifAnswer& a : q.answers) {
+      EXPECT_NEAR(a.scores(c), a.pole > 0 ? 5.0 : 1.0, 0.6) << "category " << c << " pole " << a.pole;
+    }
+  }
+  // The same as a correction with the answer given.
+  Matrix with_answer = unknown;
+  with_answer(0, 3) = 1.0f;
+  const auto corrected = grace_->Correct(llm, with_answer);
+  for (const WhatifQuestion& q : r.questions) {
+    if (q.category != core::Category::kWorkingArea) continue;
+    const WhatifAnswer& big = q.answers[0].pole > 0 ? q.answers[0] : q.answers[1];
+    EXPECT_LT((big.scores - corrected.scores.row(0)).cwiseAbs().maxCoeff(), 1e-3);
+  }
+}
+
+TEST_F(GraceToyTest, WhatifAsksOnlyWhatIsNotAnswered) {
+  Matrix llm = Matrix::Constant(2, kSlots, 3.0f);
+  Matrix known = Matrix::Constant(2, core::kCategoryCount, 0.5f);
+  known(0, 0) = 0.0f;  // busy
+  known(1, 2) = 1.0f;
+  known(1, 5) = 0.0f;
+  const auto results = Whatif(*grace_, llm, known);
+  ASSERT_EQ(results.size(), 2u);
+  EXPECT_EQ(results[0].questions.size(), 6u);
+  EXPECT_EQ(results[1].questions.size(), 5u);
+  for (const auto& q : results[0].questions) EXPECT_NE(q.category, core::Category::kHumanState);
+  // The known answer is already in the current scores.
+  EXPECT_NEAR(results[0].current(0), 1.0, 0.6);
+  // Alone or beside another scene: the same questions.
+  const auto alone = Whatif(*grace_, llm.row(1), known.row(1));
+  ASSERT_EQ(alone.size(), 1u);
+  for (size_t k = 0; k < alone[0].questions.size(); ++k) {
+    EXPECT_EQ(alone[0].questions[k].category, results[1].questions[k].category);
+    EXPECT_EQ(alone[0].questions[k].expected_change, results[1].questions[k].expected_change);
+  }
+  EXPECT_TRUE(Whatif(*grace_, Matrix::Constant(1, 9, 3.0f), known.row(0)).empty());
 }
 
 TEST(GraceModelLoadTest, Errors) {

@@ -1,0 +1,64 @@
+// grace eval interactive's library on a small generated twin (SYNTHETIC):
+// the held-out split leaks neither people nor scenes, the curves have the
+// shape the JSON promises, and the answers carry information (the full
+// explanation beats asking nothing; a first question chosen by value of
+// information is not worse than a fixed order).
+#include "common/eval/interactive_eval.h"
+
+#include <gtest/gtest.h>
+
+#include "common/data/twin.h"
+
+namespace grace::eval {
+namespace {
+
+TEST(InteractiveEval, CurvesOnASmallTwin) {
+  data::TwinOptions t;
+  t.seed = 3;
+  t.scenes_per_robot = 150;
+  t.scene_source = data::SceneSource::kGenerate;
+  auto twin = data::GenerateTwin(t);
+  ASSERT_TRUE(twin.ok()) << twin.status().ToString();
+  auto llm = LlmScoresFromPreset(*twin, "gpt-4o");
+  ASSERT_TRUE(llm.ok()) << llm.status().ToString();
+  InteractiveEvalOptions o;
+  o.max_epochs = 25;
+  o.ask_rates = {0, 0.5, 1};
+  auto r = EvalInteractive(*twin, *llm, o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const auto& j = *r;
+  EXPECT_TRUE(j["synthetic"].get<bool>());
+  EXPECT_GT(j["split"]["test_annotations"].get<int>(), 50);
+  EXPECT_GT(j["split"]["train_annotations"].get<int>(), 300);
+  for (const char* p : {"voi", "random", "fixed"}) {
+    const auto& curve = j["questions"][p]["curve"];
+    ASSERT_EQ(curve.size(), 5u) << p;
+    EXPECT_EQ(curve[0]["questions"], 0);
+    EXPECT_EQ(curve[4]["questions"], 7);
+    // All seven answers are the same explanation whatever the order.
+    EXPECT_NEAR(curve[4]["rmse"].get<double>(), j["questions"]["voi"]["curve"][4]["rmse"].get<double>(), 1e-9);
+    EXPECT_LT(curve[4]["rmse"].get<double>(), curve[0]["rmse"].get<double>()) << p;
+  }
+  EXPECT_LE(j["questions"]["voi"]["curve"][1]["rmse"].get<double>(),
+            j["questions"]["fixed"]["curve"][1]["rmse"].get<double>() + 0.01);
+  ASSERT_FALSE(j["memory"]["curve"].empty());
+  EXPECT_EQ(j["memory"]["curve"][0]["hit_rate"].get<double>(), 0.0);  // nothing remembered yet
+  const auto& budget = j["ask_budget"]["curve"];
+  ASSERT_EQ(budget.size(), 3u);
+  // Nobody asks: the LLM scores; everybody: every scene corrected.
+  EXPECT_NEAR(budget[0]["rmse"].get<double>(), j["questions"]["llm_scores"]["rmse"].get<double>(), 1e-9);
+  EXPECT_NEAR(budget[2]["rmse"].get<double>(), j["questions"]["voi"]["curve"][4]["rmse"].get<double>(), 1e-9);
+  EXPECT_GE(j["ask_budget"]["paper_ask_rate"].get<double>(), 0.0);
+  EXPECT_LE(j["ask_budget"]["paper_ask_rate"].get<double>(), 1.0);
+}
+
+TEST(InteractiveEval, RefusesDataWithoutAnnotatorExplanations) {
+  data::Dataset d;
+  d.scenes.resize(3);
+  LlmScores llm;
+  llm.per_scene.resize(3);
+  EXPECT_EQ(EvalInteractive(d, llm, {}).status().code(), StatusCode::kFailedPrecondition);
+}
+
+}  // namespace
+}  // namespace grace::eval
