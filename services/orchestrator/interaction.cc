@@ -133,13 +133,35 @@ bool Interaction::Recall(AssessItem* item) {
 }
 
 void Interaction::Ask(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done) {
-  // The autoencoder needs every slot's LLM score; items that asked for a
-  // subset go without questions rather than cost another Score call.
+  if (!options_.questions || items.empty()) return done();
+  // The autoencoder needs every slot's LLM score: items that asked for a
+  // subset get one full Score call first (as a correction does).
+  std::vector<AssessItem*> partial;
+  for (AssessItem* item : items) {
+    if (item->llm_scores.FirstMissing()) partial.push_back(item);
+  }
+  if (partial.empty()) return Rank(std::move(items), deadline, std::move(done));
+  auto call = std::make_shared<BackendCall<LlmScore>>();
+  for (AssessItem* item : partial) api::SceneToProto(item->scene, call->request.add_scenes());
+  call->request.set_omit_top_k(true);
+  Invoke(*backends_, deadline, call,
+         [this, items = std::move(items), partial, deadline, done = std::move(done)](auto& answered) mutable {
+           if (answered.status.ok() && answered.response.results_size() == static_cast<int>(partial.size())) {
+             for (size_t i = 0; i < partial.size(); ++i) {
+               api::ReadAnsweredScores(answered.response.results(static_cast<int>(i)).scores(),
+                                       &partial[i]->llm_scores);
+             }
+           }
+           Rank(std::move(items), deadline, std::move(done));
+         });
+}
+
+void Interaction::Rank(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done) {
   std::vector<AssessItem*> ready;
   for (AssessItem* item : items) {
     if (!item->llm_scores.FirstMissing()) ready.push_back(item);
   }
-  if (!options_.questions || ready.empty()) return done();
+  if (ready.empty()) return done();
   auto call = std::make_shared<BackendCall<AutoencoderWhatif>>();
   for (AssessItem* item : ready) {
     api::SlotScoresToProto(item->llm_scores, call->request.add_items()->mutable_llm_scores());

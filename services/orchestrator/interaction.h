@@ -57,8 +57,9 @@ class Interaction {
   // item->memory_ids the memories used.
   bool Recall(AssessItem* item);
   // Writes ranked questions to the items (ROUTE_UNCERTAIN_NEEDS_EXPLANATION)
-  // with one Whatif call; a failure leaves them without questions (the
-  // route stands) and is counted. done runs once.
+  // with one Whatif call (after one Score call for the items that asked for
+  // some actions only); a failure leaves them without questions (the route
+  // stands) and is counted. done runs once.
   void Ask(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done);
   // After the group: remembers the request explanations of items with a
   // user id, counts answers and questions.
@@ -71,6 +72,8 @@ class Interaction {
  private:
   Interaction(Backends* backends, InteractionOptions options, std::unique_ptr<memory::MemoryStore> store,
               prometheus::Registry* registry);
+  // Ask's second step: one Whatif call for the items with every slot scored.
+  void Rank(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done);
   void Count(prometheus::Counter* c) {
     if (c != nullptr) c->Increment();
   }
