@@ -16,7 +16,7 @@ struct RecallOptions {
   int k = 3;
   // RMS distance per scaled feature (standard deviations) beyond which a
   // memory is not similar enough to use.
-  double max_distance = 0.5;
+  double max_distance = 1.0;
   // A memory's weight halves every half_life_ms (0 = no decay).
   int64_t half_life_ms = 30LL * 24 * 3600 * 1000;
 };
