@@ -28,3 +28,5 @@ add_test(NAME eval_reproduce_quick
                  --mannersdb ${GRACE_MANNERSDB_DIR}
                  --work ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(eval_reproduce_quick PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+# grace eval interactive's library on a small generated twin (trains a small GRACE model).
+grace_add_test(interactive_eval_test SOURCES interactive_eval_test.cc LIBS grace_eval grace_data)
