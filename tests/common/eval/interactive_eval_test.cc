@@ -17,6 +17,12 @@ TEST(InteractiveEval, CurvesOnASmallTwin) {
   t.seed = 3;
   t.scenes_per_robot = 150;
   t.scene_source = data::SceneSource::kGenerate;
+  // Twin v3's default lets an explanation account for 10% of a person's
+  // departure from the consensus, too little for a 25-epoch model on 150
+  // scenes per robot to gain from; at 60% (where the paper's GRACE gain
+  // sits, README "Reproducing the paper") the answers carry information and
+  // this test checks that the evaluation sees it.
+  t.explained_share = 0.6;
   auto twin = data::GenerateTwin(t);
   ASSERT_TRUE(twin.ok()) << twin.status().ToString();
   auto llm = LlmScoresFromPreset(*twin, "gpt-4o");
