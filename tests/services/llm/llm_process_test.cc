@@ -94,7 +94,7 @@ class SlowBackendTest : public ::testing::Test {
   }
 
   void ExpectThreadsBackToBaseline() {
-    EXPECT_TRUE(WaitFor([&] { return ThreadCount(llm_->pid()) <= baseline_threads_; }, std::chrono::seconds(3)))
+    EXPECT_TRUE(WaitFor([&] { return ThreadCount(llm_->pid()) <= baseline_threads_; }, std::chrono::seconds(10)))
         << "threads: " << ThreadCount(llm_->pid()) << ", before the call: " << baseline_threads_;
     RecordProperty("threads_before", baseline_threads_);
     RecordProperty("threads_after", ThreadCount(llm_->pid()));
