@@ -184,6 +184,17 @@ class AuthProcessor final : public grpc::AuthMetadataProcessor {
                   "client '" + client->id + "' may not call " + std::string(path) + " (needs permission " +
                       rule.any_of.ToString() + "; has " + client->permissions.ToString() + ")");
     }
+    // This gRPC (1.51) hands the processor the connection's auth context,
+    // not a per-call copy: what is added stays for every later call on the
+    // connection. So the identity is recorded once per connection, and a
+    // connection carries one client: a call with another client's token on
+    // it is refused (fail closed) rather than read as the first client.
+    const auto known = context->FindPropertyValues(kClientIdProperty);
+    if (!known.empty()) {
+      if (std::string_view(known.front().data(), known.front().size()) == client->id) return grpc::Status::OK;
+      return Deny(path, rule, grpc::StatusCode::UNAUTHENTICATED,
+                  "this connection already carries another client's identity; use one channel per client");
+    }
     context->AddProperty(kClientIdProperty, client->id);
     context->AddProperty(kPermissionsProperty, client->permissions.ToString());
     return grpc::Status::OK;

@@ -45,6 +45,11 @@ class WhoAmIGate final : public grace::v1::GateService::Service {
     auto* r = response->add_results();
     r->set_scene_id(caller.client_id);
     response->set_model_id(caller.permissions.ToString());
+    // How many auth properties this call sees: constant from call to call
+    // unless something accumulates them on the connection.
+    int properties = 0;
+    for (auto it = context->auth_context()->begin(); it != context->auth_context()->end(); ++it) ++properties;
+    r->set_p_uncertain(properties);
     // The token was consumed by the auth layer: handlers never see it.
     if (context->client_metadata().count("authorization") != 0) return grpc::Status(grpc::StatusCode::INTERNAL, "token seen");
     return grpc::Status::OK;
@@ -236,6 +241,30 @@ TEST(TransportSecurity, TokensAuthenticateAndPermissionsAuthorize) {
   };
   EXPECT_EQ(call_orchestrator(false), grpc::StatusCode::UNIMPLEMENTED);
   EXPECT_EQ(call_orchestrator(true), grpc::StatusCode::PERMISSION_DENIED);
+}
+
+// Every call on one connection sees the same identity and the same number
+// of auth properties: what the auth layer adds belongs to the call, not to
+// the connection (else lookups slow down call after call, and a second
+// client on a shared connection would read the first one's identity).
+TEST(TransportSecurity, AuthPropertiesDoNotAccumulateOnAConnection) {
+  const Pki pki = MakePki();
+  TlsServer server({.tls_cert = pki.server_cert, .tls_key = pki.server_key, .tls_client_ca = pki.ca,
+                    .auth_tokens = pki.tokens});
+  auto stub = grace::v1::GateService::NewStub(Channel(
+      server.address(), {.tls_ca = pki.ca, .tls_client_cert = pki.orchestrator_cert, .tls_client_key = pki.orchestrator_key}));
+  std::vector<double> counts;
+  for (int i = 0; i < 20; ++i) {
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + 3s);
+    grace::v1::ClassifyRequest request;
+    grace::v1::ClassifyResponse response;
+    ASSERT_TRUE(stub->Classify(&context, request, &response).ok());
+    ASSERT_EQ(response.results_size(), 1);
+    EXPECT_EQ(response.results(0).scene_id(), "orchestrator");
+    counts.push_back(response.results(0).p_uncertain());
+  }
+  EXPECT_EQ(counts.front(), counts.back()) << "auth properties grew from " << counts.front() << " to " << counts.back();
 }
 
 TEST(TransportSecurity, RotatedCertificatesAndTokensApplyWithoutRestart) {
