@@ -2,8 +2,12 @@
 
 namespace grace::store {
 
-RedisClient::RedisClient(std::string host, int port, int db, std::string what)
-    : host_(std::move(host)), port_(port), db_(db), what_(std::move(what)) {}
+namespace {
+timeval Timeval(int ms) { return timeval{ms / 1000, (ms % 1000) * 1000}; }
+}  // namespace
+
+RedisClient::RedisClient(std::string host, int port, int db, std::string what, RedisClientOptions options)
+    : host_(std::move(host)), port_(port), db_(db), what_(std::move(what)), options_(std::move(options)) {}
 
 RedisClient::~RedisClient() = default;
 
@@ -12,13 +16,22 @@ std::string RedisClient::location() const {
 }
 
 StatusOr<RedisClient::Context> RedisClient::Connect() {
-  timeval connect_timeout{2, 0};
-  Context c(redisConnectWithTimeout(host_.c_str(), port_, connect_timeout));
+  Context c(redisConnectWithTimeout(host_.c_str(), port_, Timeval(options_.connect_timeout_ms)));
   if (!c || c->err) {
     return Unavailable(what_ + " " + location() + ": cannot connect: " + (c ? c->errstr : "out of memory"));
   }
-  timeval io_timeout{2, 0};
-  redisSetTimeout(c.get(), io_timeout);
+  redisSetTimeout(c.get(), Timeval(options_.io_timeout_ms));
+  if (!options_.password.empty()) {
+    const char* argv[] = {"AUTH", options_.password.c_str()};
+    const size_t lens[] = {4, options_.password.size()};
+    RedisReply r(static_cast<redisReply*>(redisCommandArgv(c.get(), 2, argv, lens)));
+    // The reply text, never the password.
+    if (!r) return Unavailable(what_ + " " + location() + ": AUTH: " + c->errstr);
+    if (r->type == REDIS_REPLY_ERROR) {
+      return Unavailable(what_ + " " + location() + ": AUTH refused: " + std::string(r->str, r->len) +
+                         (options_.password_hint.empty() ? "" : " (check the password in " + options_.password_hint + ")"));
+    }
+  }
   if (db_ != 0) {
     RedisReply r(static_cast<redisReply*>(redisCommand(c.get(), "SELECT %d", db_)));
     if (!r || r->type == REDIS_REPLY_ERROR) return Unavailable(what_ + " " + location() + ": SELECT failed");
@@ -53,6 +66,9 @@ StatusOr<RedisReply> RedisClient::Command(const std::vector<std::string>& args) 
   if (reply->type == REDIS_REPLY_ERROR) {
     std::string m(reply->str, reply->len);
     Release(std::move(c));
+    if (m.rfind("NOAUTH", 0) == 0 && !options_.password_hint.empty()) {
+      m += " (Redis wants a password: " + options_.password_hint + ")";
+    }
     return Unavailable(what_ + " " + location() + ": " + args[0] + ": " + m);
   }
   Release(std::move(c));

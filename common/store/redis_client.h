@@ -22,10 +22,17 @@ struct ReplyDeleter {
 };
 using RedisReply = std::unique_ptr<redisReply, ReplyDeleter>;
 
+struct RedisClientOptions {
+  std::string password{};       // AUTH after connecting when set; never in a message
+  std::string password_hint{};  // where the password comes from, for AUTH/NOAUTH errors
+  int connect_timeout_ms = 2000;
+  int io_timeout_ms = 2000;
+};
+
 class RedisClient {
  public:
   // what names the user in errors ("L2 cache", "preference memory").
-  RedisClient(std::string host, int port, int db, std::string what);
+  RedisClient(std::string host, int port, int db, std::string what, RedisClientOptions options = {});
   ~RedisClient();
   RedisClient(const RedisClient&) = delete;
   RedisClient& operator=(const RedisClient&) = delete;
@@ -50,6 +57,7 @@ class RedisClient {
   int port_;
   int db_;
   std::string what_;
+  RedisClientOptions options_;
   std::mutex mu_;
   std::vector<Context> idle_;
 };
