@@ -6,6 +6,7 @@ add_subdirectory(llm_results)
 add_subdirectory(sim_llm)
 add_library(grace_data STATIC
   calibration.cc
+  sim_llm_fit.cc
   mannersdb.cc
   own_format.cc
   own_format_read.cc

@@ -16,6 +16,8 @@ add_library(grace_eval STATIC
   nested_cv.cc
   regression_metrics.cc
   reproduce.cc
+  reproduce_figures.cc
+  reproduce_report.cc
   score_cv.cc
   score_training.cc
   weak_labels.cc)

@@ -1,4 +1,5 @@
 #include "common/eval/reproduce.h"
+#include "common/eval/reproduce_steps.h"
 
 #include <algorithm>
 #include <chrono>
@@ -24,18 +25,39 @@
 #include "common/ml/gate/gate_model.h"
 
 namespace grace::eval {
+namespace internal {
+
+void Say(const ReproduceOptions& o, const std::string& line) {
+  if (o.progress) o.progress(line);
+}
+
+void Add(ReproduceResult& r, std::string section, std::string item, double paper, double ours, std::string kind,
+         std::string note) {
+  r.rows.push_back({std::move(section), std::move(item), paper, ours, std::move(kind), std::move(note)});
+}
+
+EvalOptions ScoreOptions(const Budget& b, uint64_t seed) {
+  EvalOptions opt;
+  opt.outer_folds = b.outer_folds;
+  opt.inner_folds = b.inner_folds;
+  opt.seed = seed;
+  opt.train.max_epochs = b.max_epochs;
+  return opt;
+}
+
+}  // namespace internal
+
 namespace {
+
+using internal::Add;
+using internal::Budget;
+using internal::FigureThree;
+using internal::Say;
+using internal::ScoreOptions;
+using internal::Sensitivity;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// The budget of each mode. Full is what one run on the shared 2-core machine
-// affords (README: wall time); quick is the ctest (under 5 minutes).
-struct Budget {
-  int scenes_per_robot, max_epochs, gate_candidates, outer_folds, inner_folds;
-  std::vector<std::string> gate_rows;
-  std::vector<double> shares;
-  int sensitivity_scenes_per_robot;
-};
 Budget BudgetFor(const ReproduceOptions& o) {
   Budget b;
   if (o.quick) {
@@ -49,15 +71,6 @@ Budget BudgetFor(const ReproduceOptions& o) {
   if (o.max_epochs > 0) b.max_epochs = o.max_epochs;
   if (o.gate_candidates > 0) b.gate_candidates = o.gate_candidates;
   return b;
-}
-
-void Say(const ReproduceOptions& o, const std::string& line) {
-  if (o.progress) o.progress(line);
-}
-
-void Add(ReproduceResult& r, std::string section, std::string item, double paper, double ours, std::string kind,
-         std::string note = "") {
-  r.rows.push_back({std::move(section), std::move(item), paper, ours, std::move(kind), std::move(note)});
 }
 
 // Table I on one dataset: the rows the budget runs, plus the paper's other
@@ -204,15 +217,6 @@ Status TableTwoReal(ReproduceResult& r, const data::Dataset& real, const std::st
   return Status::Ok();
 }
 
-EvalOptions ScoreOptions(const Budget& b, uint64_t seed) {
-  EvalOptions opt;
-  opt.outer_folds = b.outer_folds;
-  opt.inner_folds = b.inner_folds;
-  opt.seed = seed;
-  opt.train.max_epochs = b.max_epochs;
-  return opt;
-}
-
 Status TableThreeTwin(ReproduceResult& r, const data::Dataset& twin, const Budget& b, const ReproduceOptions& o,
                       nlohmann::json& fig) {
   const auto presets = data::SimLlmPresets();
@@ -301,124 +305,6 @@ Status TableThreeReal(ReproduceResult& r, const data::Dataset& real, const std::
   return Status::Ok();
 }
 
-Status FigureThree(ReproduceResult& r, const data::Dataset& twin, const Budget& b, const ReproduceOptions& o,
-                   nlohmann::json& fig) {
-  Say(o, "Fig. 3: training the GRACE autoencoder on the twin (gpt-4o) and explaining the three score vectors");
-  GRACE_ASSIGN_OR_RETURN(const LlmScores llm, LlmScoresFromPreset(twin, "gpt-4o"));
-  TrainAeOptions t;
-  t.approach = Approach::kGrace;
-  t.train.max_epochs = b.max_epochs;
-  GRACE_ASSIGN_OR_RETURN(auto model, TrainCorrector(twin, llm, t));
-  nlohmann::json cases = nlohmann::json::array();
-  for (const auto& c : paper::kFigureThree) {
-    Eigen::MatrixXf in(1, 9);
-    for (int s = 0; s < 9; ++s) in(0, s) = static_cast<float>(c.scores[s]);
-    const auto out = model->Explain(in);
-    std::array<double, core::kCategoryCount> e{};
-    for (int k = 0; k < core::kCategoryCount; ++k) e[k] = out.explanations(0, k);
-    const auto readings = core::ReadExplanation(e);
-    nlohmann::json ours = nlohmann::json::array();
-    for (size_t i = 0; i < readings.size() && i < 3; ++i) {
-      const auto& spec = core::Categories()[static_cast<int>(readings[i].category)];
-      ours.push_back({{"category", spec.key}, {"pole", readings[i].pole},
-                      {"reading", readings[i].pole > 0 ? spec.positive : spec.negative},
-                      {"probability", readings[i].probability}});
-    }
-    nlohmann::json published = nlohmann::json::array();
-    for (int i = 0; i < 3; ++i) {
-      const auto& p = c.top[i];
-      GRACE_ASSIGN_OR_RETURN(const core::Category cat, core::ParseCategory(p.category));
-      const auto& spec = core::Categories()[static_cast<int>(cat)];
-      published.push_back({{"category", p.category}, {"pole", p.pole},
-                           {"reading", p.pole > 0 ? spec.positive : spec.negative}, {"probability", p.probability}});
-      // The same category and pole's probability in our generated explanation.
-      const double v = e[static_cast<int>(cat)];
-      const double ours_p = p.pole > 0 ? v : 1 - v;
-      Add(r, "Fig. 3 (twin-trained autoencoder, SYNTHETIC)",
-          fmt::format("{}: {} {}", c.name, p.category, p.pole > 0 ? spec.positive : spec.negative), p.probability,
-          ours_p, "prediction", "ours = the probability our model gives the same pole");
-    }
-    cases.push_back({{"name", c.name}, {"scores", c.scores}, {"paper", published}, {"ours", ours}});
-  }
-  fig["fig3"] = cases;
-  return Status::Ok();
-}
-
-Status Sensitivity(ReproduceResult& r, const data::Dataset& real, const Budget& b, const ReproduceOptions& o) {
-  r.default_explained_share = data::DefaultExplainedShareMean();
-  std::vector<double> shares = b.shares;
-  shares.push_back(kNaN);  // the default
-  for (double share : shares) {
-    data::TwinOptions t;
-    t.seed = o.seed;
-    t.scenes_per_robot = b.sensitivity_scenes_per_robot;
-    t.explained_share = share;
-    const double shown = std::isnan(share) ? r.default_explained_share : share;
-    Say(o, fmt::format("sensitivity: explained share {:.2f}{}: twin {} scenes per robot, AE and GRACE (gpt-4o)", shown,
-                       std::isnan(share) ? " (default)" : "", t.scenes_per_robot));
-    GRACE_ASSIGN_OR_RETURN(const data::Dataset twin, data::GenerateTwin(real, t));
-    GRACE_ASSIGN_OR_RETURN(const LlmScores llm, LlmScoresFromPreset(twin, "gpt-4o"));
-    const auto res = EvaluateApproaches(twin, {{Approach::kAe, &llm}, {Approach::kGrace, &llm}}, ScoreOptions(b, 0),
-                                        o.threads);
-    for (const auto& x : res) {
-      if (!x.ok()) return x.status();
-    }
-    r.sensitivity.push_back({shown, res[0]->scores.rmse, res[1]->scores.rmse});
-  }
-  std::sort(r.sensitivity.begin(), r.sensitivity.end(),
-            [](const SensitivityPoint& a, const SensitivityPoint& c) { return a.explained_share < c.explained_share; });
-  // Smallest share at which the gain reaches the paper's lower end, by
-  // linear interpolation between measured points.
-  for (size_t i = 0; i < r.sensitivity.size(); ++i) {
-    if (r.sensitivity[i].gain() >= paper::kGraceGainLow) {
-      if (i == 0) {
-        r.share_for_paper_gain = r.sensitivity[0].explained_share;
-      } else {
-        const auto& lo = r.sensitivity[i - 1];
-        const auto& hi = r.sensitivity[i];
-        const double t = (paper::kGraceGainLow - lo.gain()) / (hi.gain() - lo.gain());
-        r.share_for_paper_gain = lo.explained_share + t * (hi.explained_share - lo.explained_share);
-      }
-      break;
-    }
-  }
-  if (r.share_for_paper_gain >= 0) {
-    r.conclusion = fmt::format(
-        "On the SYNTHETIC twin, the paper's gain (GRACE {:.2f}-{:.2f} RMSE below AE) needs explanations that account "
-        "for at least {:.0f}% of annotators' departures from the consensus; the twin's default is {:.0f}%.",
-        paper::kGraceGainLow, paper::kGraceGainHigh, 100 * r.share_for_paper_gain, 100 * r.default_explained_share);
-  } else {
-    double best = 0;
-    for (const auto& p : r.sensitivity) best = std::max(best, p.gain());
-    r.conclusion = fmt::format(
-        "On the SYNTHETIC twin, no measured share reaches the paper's gain ({:.2f}-{:.2f} RMSE): the largest gain is "
-        "{:.3f} at {:.0f}% explained; the twin's default is {:.0f}%. The paper's gain needs explanations that account "
-        "for more than {:.0f}% of departures (or a twin whose departures are larger than the rounding and clamping "
-        "to 1..5 let through).",
-        paper::kGraceGainLow, paper::kGraceGainHigh, best, 100 * r.sensitivity.back().explained_share,
-        100 * r.default_explained_share, 100 * r.sensitivity.back().explained_share);
-  }
-  nlohmann::json pts = nlohmann::json::array();
-  for (const auto& p : r.sensitivity) {
-    pts.push_back({{"share", p.explained_share}, {"ae_rmse", p.ae_rmse}, {"grace_rmse", p.grace_rmse}, {"gain", p.gain()}});
-  }
-  r.figures["sensitivity"] = {{"points", pts},
-                              {"default_share", r.default_explained_share},
-                              {"paper_gain_low", paper::kGraceGainLow},
-                              {"paper_gain_high", paper::kGraceGainHigh},
-                              {"share_for_paper_gain", r.share_for_paper_gain}};
-  return Status::Ok();
-}
-
-std::string Num(double v, int digits = 3) { return std::isnan(v) ? "-" : fmt::format("{:.{}f}", v, digits); }
-
-// The paper's numbers are printed with the digits the paper gives (two;
-// four for Zhang et al.'s anchor).
-std::string PaperNum(double v) {
-  if (std::isnan(v)) return "-";
-  return std::abs(v * 100 - std::round(v * 100)) < 1e-9 ? fmt::format("{:.2f}", v) : fmt::format("{:.4f}", v);
-}
-
 }  // namespace
 
 StatusOr<ReproduceResult> RunReproduce(const ReproduceOptions& o) {
@@ -462,89 +348,6 @@ StatusOr<ReproduceResult> RunReproduce(const ReproduceOptions& o) {
   GRACE_RETURN_IF_ERROR(Sensitivity(r, real, b, o));
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;
-}
-
-nlohmann::json ReportJson(const ReproduceResult& r) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (const auto& c : r.rows) {
-    rows.push_back({{"section", c.section}, {"item", c.item},
-                    {"paper", std::isnan(c.paper) ? nlohmann::json(nullptr) : nlohmann::json(c.paper)},
-                    {"ours", std::isnan(c.ours) ? nlohmann::json(nullptr) : nlohmann::json(c.ours)},
-                    {"kind", c.kind}, {"note", c.note}});
-  }
-  return {{"synthetic_twin", true}, {"rows", rows}, {"figures", r.figures}, {"conclusion", r.conclusion},
-          {"settings", r.settings}, {"seconds", r.seconds}};
-}
-
-std::string ReportMarkdown(const ReproduceResult& r) {
-  std::string md = "# GRACE paper vs this project (`grace reproduce`)\n\n";
-  md += "Every published figure the project can compute, beside the project's number. **kind**: `real` = computed "
-        "on real MANNERS-DB; `fitted` = the SYNTHETIC MANNERS-DB+ twin was calibrated to this number; `prediction` "
-        "= a twin number that was not fitted (GRACE's rows never are). Numbers on the twin are **SYNTHETIC**: the "
-        "twin imitates MANNERS-DB+, it is not MANNERS-DB+.\n\n";
-  md += "Settings: " + r.settings + fmt::format(". Wall time {:.0f} s.\n\n", r.seconds);
-  md += "## Sensitivity of GRACE's gain to explanation informativeness\n\n" + r.conclusion + "\n\n";
-  md += "| explained share | AE RMSE | GRACE RMSE | gain |\n|---|---|---|---|\n";
-  for (const auto& p : r.sensitivity) {
-    md += fmt::format("| {:.2f}{} | {} | {} | {} |\n", p.explained_share,
-                      std::abs(p.explained_share - r.default_explained_share) < 1e-9 ? " (default)" : "",
-                      Num(p.ae_rmse, 4), Num(p.grace_rmse, 4), Num(p.gain(), 4));
-  }
-  md += "\n![sensitivity](fig_sensitivity.png)\n\n";
-  std::string section;
-  for (const auto& c : r.rows) {
-    if (c.section != section) {
-      section = c.section;
-      md += "\n## " + section + "\n\n";
-      if (section.rfind("Table I,", 0) == 0 && section.find("MANNERS-DB+") != std::string::npos) {
-        md += "![Table I](fig_table1.png) ![reliability](fig_gate_reliability.png)\n\n";
-      } else if (section.rfind("Table II, MANNERS-DB+", 0) == 0) {
-        md += "![Table II](fig_table2.png)\n\n";
-      } else if (section.rfind("Table III, MANNERS-DB+", 0) == 0) {
-        md += "![Table III](fig_table3.png)\n\n";
-      }
-      md += "| figure | paper | ours | ours - paper | kind | note |\n|---|---|---|---|---|---|\n";
-    }
-    md += fmt::format("| {} | {} | {} | {} | {} | {} |\n", c.item, PaperNum(c.paper), Num(c.ours),
-                      std::isnan(c.paper) || std::isnan(c.ours) ? "-" : fmt::format("{:+.3f}", c.ours - c.paper),
-                      c.kind, c.note);
-  }
-  return md;
-}
-
-std::string ReportHtml(const ReproduceResult& r) {
-  auto esc = [](const std::string& s) {
-    std::string o;
-    for (char ch : s) {
-      if (ch == '<') o += "&lt;";
-      else if (ch == '>') o += "&gt;";
-      else if (ch == '&') o += "&amp;";
-      else o += ch;
-    }
-    return o;
-  };
-  std::string h = "<!doctype html><html><head><meta charset=\"utf-8\"><title>GRACE reproduce</title><style>"
-                  "body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse}"
-                  "td,th{border:1px solid #ccc;padding:2px 6px}img{max-width:520px}</style></head><body>";
-  h += "<h1>GRACE paper vs this project</h1><p>Twin numbers are <b>SYNTHETIC</b>. kind: real / fitted / "
-       "prediction.</p><p>" + esc(r.settings) + fmt::format(". Wall time {:.0f} s.</p>", r.seconds);
-  h += "<h2>Sensitivity</h2><p>" + esc(r.conclusion) + "</p><img src=\"fig_sensitivity.png\">";
-  h += "<p><img src=\"fig_table1.png\"><img src=\"fig_gate_reliability.png\"><img src=\"fig_table2.png\">"
-       "<img src=\"fig_table3.png\"></p>";
-  std::string section;
-  for (const auto& c : r.rows) {
-    if (c.section != section) {
-      if (!section.empty()) h += "</table>";
-      section = c.section;
-      h += "<h2>" + esc(section) + "</h2><table><tr><th>figure</th><th>paper</th><th>ours</th><th>ours - paper</th>"
-           "<th>kind</th><th>note</th></tr>";
-    }
-    h += "<tr><td>" + esc(c.item) + "</td><td>" + PaperNum(c.paper) + "</td><td>" + Num(c.ours) + "</td><td>" +
-         (std::isnan(c.paper) || std::isnan(c.ours) ? "-" : fmt::format("{:+.3f}", c.ours - c.paper)) + "</td><td>" +
-         c.kind + "</td><td>" + esc(c.note) + "</td></tr>";
-  }
-  if (!section.empty()) h += "</table>";
-  return h + "</body></html>\n";
 }
 
 }  // namespace grace::eval

@@ -28,11 +28,11 @@
 #include "common/data/sim_llm/sim_llm.h"
 #include "common/data/stats.h"
 #include "common/data/twin.h"
+#include "tools/grace/cmd_data.h"
 #include "tools/grace/command.h"
 #include "tools/grace/progress.h"
 
 namespace grace::cli {
-namespace {
 
 namespace fs = std::filesystem;
 
@@ -47,10 +47,12 @@ std::string DefaultMannersDbDir() {
   return "../shared/data/mannersdb";
 }
 
-int Fail(const Status& st) {
+int DataFail(const Status& st) {
   std::cerr << "grace data: " << st.ToString() << "\n";
   return st.code() == StatusCode::kInvalidArgument ? 2 : 1;
 }
+
+namespace {
 
 // ---- inspect ---------------------------------------------------------------
 
@@ -103,15 +105,6 @@ void PrintSummary(const data::DatasetSummary& s, const std::string& path) {
 
 // ---- synth -----------------------------------------------------------------
 
-struct SynthOptions {
-  uint64_t seed = 1;
-  std::string out;
-  int scenes_per_robot = 1000;
-  std::string real;
-  bool generate = false;
-  double explained_share = std::numeric_limits<double>::quiet_NaN();
-  double disagreement_gain = std::numeric_limits<double>::quiet_NaN();
-};
 
 // The twin-model options both synth and calibrate take (fitting and studies).
 void AddModelFlags(CLI::App* c, SynthOptions& o) {
@@ -123,6 +116,8 @@ void AddModelFlags(CLI::App* c, SynthOptions& o) {
                 "Scene part of the disagreement model (default: the fitted kDisagreementGain)")
       ->check(CLI::Range(0.0, 20.0));
 }
+
+}  // namespace
 
 StatusOr<data::Dataset> MakeTwin(const SynthOptions& o) {
   data::TwinOptions t;
@@ -144,6 +139,8 @@ StatusOr<data::Dataset> MakeTwin(const SynthOptions& o) {
   t.scene_source = data::SceneSource::kResampleReal;
   return data::GenerateTwin(*ds, t);
 }
+
+namespace {
 
 std::string SimLlmJsonl(const data::Dataset& ds, const data::SimLlmPreset& preset, Progress& progress) {
   std::string out;
@@ -212,23 +209,23 @@ nlohmann::ordered_json TwinModelJson() {
 
 int RunSynth(const SynthOptions& o) {
   auto twin = MakeTwin(o);
-  if (!twin.ok()) return Fail(twin.status());
+  if (!twin.ok()) return DataFail(twin.status());
   std::error_code ec;
   fs::create_directories(o.out, ec);
-  if (ec) return Fail(Status(StatusCode::kFailedPrecondition, "cannot create '" + o.out + "': " + ec.message()));
+  if (ec) return DataFail(Status(StatusCode::kFailedPrecondition, "cannot create '" + o.out + "': " + ec.message()));
   const fs::path dir(o.out);
   const auto presets = data::SimLlmPresets();
   Progress progress("synth", static_cast<int64_t>(twin->scenes.size() * presets.size()) + 2);
   for (const char* name : {"annotations.csv", "annotations.jsonl"}) {
     Status st = data::WriteDataset(*twin, (dir / name).string());
-    if (!st.ok()) return Fail(st);
+    if (!st.ok()) return DataFail(st);
     progress.Add(1);
   }
   nlohmann::json files = nlohmann::json::array({"annotations.csv", "annotations.jsonl"});
   for (const auto& p : presets) {
     const std::string name = "sim_llm_" + std::string(p.name) + ".jsonl";
     Status st = data::WriteStringToFile((dir / name).string(), SimLlmJsonl(*twin, p, progress));
-    if (!st.ok()) return Fail(st);
+    if (!st.ok()) return DataFail(st);
     files.push_back(name);
   }
   progress.Finish();
@@ -256,7 +253,7 @@ int RunSynth(const SynthOptions& o) {
   m["sim_llm_targets"] = "GRACE paper Table II (MANNERS-DB+), common/data/sim_llm/sim_llm.cc";
   m["format"] = "common/data/FORMAT.md";
   Status st = data::WriteStringToFile((dir / "manifest.json").string(), m.dump(2) + "\n");
-  if (!st.ok()) return Fail(st);
+  if (!st.ok()) return DataFail(st);
   const std::string readme = fmt::format(
       "SYNTHETIC: not MANNERS-DB+.\n\n"
       "This directory was written by `grace data synth --seed {}` (twin generator version {}).\n"
@@ -269,79 +266,9 @@ int RunSynth(const SynthOptions& o) {
       "common/data/FORMAT.md in the GRACE backend repository.\n",
       o.seed, data::kTwinGeneratorVersion, o.scenes_per_robot);
   st = data::WriteStringToFile((dir / "README.txt").string(), readme);
-  if (!st.ok()) return Fail(st);
+  if (!st.ok()) return DataFail(st);
   std::cout << fmt::format("wrote SYNTHETIC twin to {}: {} scenes, {} annotations ({:.2f} per scene), {} files\n",
                            o.out, s.scenes, s.annotations, s.annotators_per_scene_mean, files.size() + 2);
-  return 0;
-}
-
-int PrintDisagreementFit(const SynthOptions& o) {
-  const std::string real_path = o.real.empty() ? DefaultMannersDbDir() + "/not_normallized.csv" : o.real;
-  auto real = data::ReadMannersDbCsv(real_path);
-  if (!real.ok()) return Fail(real.status());
-  const data::TwinModelParameters p = data::TwinParameters();
-  const data::DisagreementFit fit =
-      data::FitDisagreementModel(*real, p.disagreement_ridge_alpha, p.disagreement_log_offset);
-  std::cout << fmt::format("// ridge alpha {}, log(var + {}), {} real scenes\n", p.disagreement_ridge_alpha,
-                           p.disagreement_log_offset, real->scenes.size());
-  std::cout << "constexpr double kDisagreementFeatureMean[kDisagreementFeatureCount] = {\n   ";
-  for (size_t j = 0; j < fit.feature_mean.size(); ++j) std::cout << fmt::format(" {:.4f}{}", fit.feature_mean[j], j + 1 < fit.feature_mean.size() ? "," : "");
-  std::cout << "};\nconstexpr double kDisagreementCoef[8][kDisagreementFeatureCount] = {\n";
-  for (size_t s = 0; s < fit.coefficients.size(); ++s) {
-    std::cout << "    {";
-    for (size_t j = 0; j < fit.coefficients[s].size(); ++j) {
-      std::cout << fmt::format("{}{:+.3f}", j ? ", " : "", fit.coefficients[s][j]);
-    }
-    std::cout << fmt::format("}},  // {} (intercept {:.3f})\n", data::SlotName(real->kind, static_cast<int>(s)), fit.intercept[s]);
-  }
-  std::cout << "};\n";
-  return 0;
-}
-
-// Every check with its name, the twin's value, the target, the bound, whether
-// it passed and whether the twin was fitted to it or predicts it.
-nlohmann::ordered_json CalibrationJson(const data::TwinCalibration& cal, const std::vector<std::string>& violations) {
-  nlohmann::ordered_json j;
-  j["synthetic"] = true;
-  j["generator_version"] = data::kTwinGeneratorVersion;
-  nlohmann::ordered_json checks = nlohmann::ordered_json::array();
-  for (const auto& k : cal.checks) {
-    checks.push_back({{"name", k.name},
-                      {"twin", k.twin},
-                      {"target", k.target},
-                      {"bound", k.bound},
-                      {"passed", k.passed},
-                      {"kind", k.kind},
-                      {"target_source", k.source}});
-  }
-  j["checks"] = checks;
-  j["slots"] = cal.slot_names;
-  j["real_uncertain_share"] = cal.real_uncertain_share;
-  j["twin_label_disagreement_correlation"] = cal.twin_label_disagreement_correlation;
-  j["real_label_disagreement_correlation"] = cal.real_label_disagreement_correlation;
-  for (const auto& l : cal.llm) {
-    for (const auto& [name, row] : {std::pair<const char*, const data::LlmRowFit*>{"whole", &l.whole},
-                                    {"uncertain", &l.uncertain},
-                                    {"certain", &l.certain}}) {
-      j["sim_llm"][l.preset][name] = {{"rmse", row->rmse}, {"rmse_std_over_annotations", row->rmse_std},
-                                      {"pcc", row->pcc}, {"ccc", row->ccc}, {"pairs", row->pairs}};
-    }
-  }
-  j["violations"] = violations;
-  return j;
-}
-
-// `grace data calibrate --fit-sim-llm`: the preset table of sim_llm.cc,
-// fitted on the twin to Table II's whole row.
-int PrintSimLlmFit(const data::Dataset& twin) {
-  std::cout << "// fitted on " << twin.source << " (SYNTHETIC), Table II whole-data targets\n";
-  for (const auto& p : data::SimLlmPresets()) {
-    const data::SimLlmPreset fit = data::FitSimLlmPreset(twin, p);
-    const data::LlmRowFit r = data::FitSimLlm(twin, fit).whole;
-    std::cout << fmt::format("    {{\"{}\", {:.3f}, {:.3f}, {:.3f}, {:.3f}, {:.2f},  // RMSE {:.3f} PCC {:.3f} CCC {:.3f}\n",
-                             p.name, fit.shrink, fit.bias, fit.noise, fit.temperature, fit.action_bias_sd, r.rmse,
-                             r.pcc, r.ccc);
-  }
   return 0;
 }
 
@@ -360,7 +287,7 @@ void Register(CLI::App& root) {
     c->callback([path, json] {
       auto ds = data::ReadDataset(*path);
       if (!ds.ok()) {
-        ExitCode() = Fail(ds.status());
+        ExitCode() = DataFail(ds.status());
         return;
       }
       const auto s = data::Summarize(*ds);
@@ -408,37 +335,7 @@ void Register(CLI::App& root) {
     c->add_flag("--fit-sim-llm", *fit_llm,
                 "Fit the simulated-LLM presets to Table II's whole-data rows on this twin and print them as C++ (the "
                 "table in common/data/sim_llm/sim_llm.cc), then exit");
-    c->callback([o, json, fit, fit_llm] {
-      if (*fit) {
-        ExitCode() = PrintDisagreementFit(*o);
-        return;
-      }
-      auto twin = MakeTwin(*o);
-      if (!twin.ok()) {
-        ExitCode() = Fail(twin.status());
-        return;
-      }
-      if (*fit_llm) {
-        ExitCode() = PrintSimLlmFit(*twin);
-        return;
-      }
-      const std::string real_path = o->real.empty() ? DefaultMannersDbDir() + "/not_normallized.csv" : o->real;
-      auto real = data::ReadMannersDbCsv(real_path);
-      if (!real.ok()) {
-        ExitCode() = Fail(real.status());
-        return;
-      }
-      const auto cal = data::CalibrateTwin(*twin, *real);
-      const auto violations = data::CalibrationViolations(cal);
-      if (*json) {
-        std::cout << CalibrationJson(cal, violations).dump(2) << "\n";
-      } else {
-        std::cout << data::FormatCalibration(cal);
-        for (const auto& v : violations) std::cout << "OUT OF BOUNDS: " << v << "\n";
-        if (violations.empty()) std::cout << "all calibration checks passed\n";
-      }
-      ExitCode() = violations.empty() ? 0 : 1;
-    });
+    c->callback([o, json, fit, fit_llm] { ExitCode() = RunCalibrate(*o, *json, *fit, *fit_llm); });
   }
 }
 
