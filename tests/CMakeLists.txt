@@ -16,7 +16,8 @@ function(grace_add_test name)
 endfunction()
 
 grace_add_test(core_test SOURCES common/core/schema_test.cc common/core/explanation_test.cc
-               common/core/slot_scores_test.cc common/core/utf8_test.cc LIBS grace_core)
+               common/core/slot_scores_test.cc common/core/slot_scores_property_test.cc
+               common/core/utf8_test.cc LIBS grace_core)
 
 add_subdirectory(common/security)
 add_subdirectory(common/data)

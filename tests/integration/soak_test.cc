@@ -9,6 +9,9 @@
 //   GRACE_SOAK_SECONDS        length of the load (default 60; the ctest)
 //   GRACE_SOAK_RATE           calls per second over all workers (default 200)
 //   GRACE_SOAK_CANCEL_STREAMS 1 = include streams cancelled mid-way (default 1)
+//   GRACE_SOAK_SETTLE_SECONDS how long the processes may take, once the load
+//                             stops, to get back to the baseline's file
+//                             descriptors and threads (default 60)
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/types.h>
@@ -187,7 +190,10 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
   auto seconds = EnvInt("GRACE_SOAK_SECONDS", 60, 10, 86400);
   auto rate = EnvInt("GRACE_SOAK_RATE", 200, 1, 100000);
   auto cancel = EnvInt("GRACE_SOAK_CANCEL_STREAMS", 1, 0, 1);
-  for (const Status& st : {seconds.status(), rate.status(), cancel.status()}) ASSERT_TRUE(st.ok()) << st.ToString();
+  auto settle_limit = EnvInt("GRACE_SOAK_SETTLE_SECONDS", 60, 1, 3600);
+  for (const Status& st : {seconds.status(), rate.status(), cancel.status(), settle_limit.status()}) {
+    ASSERT_TRUE(st.ok()) << st.ToString();
+  }
 
   const std::string dir = TestDir("soak");
   // Own copies of the artifacts: SIGHUP reloads them from these paths.
@@ -235,22 +241,31 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
   (*stack)->autoencoders()[0]->Signal(SIGHUP);
   for (auto& t : threads) t.join();
 
-  // Idle again: give connections and worker threads time to wind down.
+  // Idle again: gRPC's idle pool threads and closed connections go away
+  // lazily (an orchestrator once had 17 threads against 16 ten seconds after
+  // the load), so poll until every process is back to its baseline, for at
+  // most GRACE_SOAK_SETTLE_SECONDS; a leaked thread or descriptor never
+  // comes back and fails the checks below with the last sample.
+  const auto settle_start = Clock::now();
+  const auto settle_end = settle_start + std::chrono::seconds(*settle_limit);
   bool settled = false;
-  for (int attempt = 0; attempt < 50 && !settled; ++attempt) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  while (!settled) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
     last.clear();
     settled = true;
     for (size_t i = 0; i < procs.size(); ++i) {
       last.push_back(Sample(procs[i]->pid()));
       settled = settled && last[i].fds <= warm[i].fds && last[i].threads <= warm[i].threads;
     }
+    if (Clock::now() >= settle_end) break;
   }
+  const double settle_s = std::chrono::duration<double>(Clock::now() - settle_start).count();
 
   std::ostringstream report;
   report << "soak " << *seconds << " s at " << *rate << " calls/s: " << tally.unary << " unary, " << tally.batch
          << " batches of 10, " << tally.bad << " bad inputs, " << tally.streams << " streams, " << tally.cancelled
-         << " cancelled streams, " << tally.failed << " failed\n";
+         << " cancelled streams, " << tally.failed << " failed; " << (settled ? "back to baseline" : "NOT back to baseline")
+         << " " << settle_s << " s after the load (limit " << *settle_limit << " s)\n";
   for (size_t i = 0; i < procs.size(); ++i) {
     report << "  " << procs[i]->name() << ": rss " << Mb(idle[i].rss) << " at start, " << Mb(warm[i].rss)
            << " after warm-up, " << Mb(last[i].rss) << " at the end (" << std::showpos

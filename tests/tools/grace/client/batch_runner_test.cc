@@ -2,7 +2,8 @@
 // input it cannot send becomes error records (not a crash), a retried
 // failure leaves one record, a changed input is refused on resume, and the
 // real `grace batch` process killed with SIGKILL and run again writes every
-// scene exactly once.
+// scene exactly once -- also as a property: killed at random times, or its
+// output cut at a random byte, then rerun, every scene is there once.
 #include "tools/grace/client/batch_runner.h"
 
 #include <fcntl.h>
@@ -15,8 +16,10 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <mutex>
+#include <random>
 #include <set>
 #include <string>
 #include <thread>
@@ -28,6 +31,7 @@
 
 #include "common/core/utf8.h"
 #include "grace/v1/orchestrator.grpc.pb.h"
+#include "tools/grace/client/process.h"
 #include "tools/grace/client/scene_file.h"
 
 extern char** environ;
@@ -268,6 +272,75 @@ TEST_F(BatchRunnerTest, SigkillMidwayThenRerunGivesEverySceneExactlyOnce) {
     EXPECT_EQ(it->second.size(), 1u) << id;
     EXPECT_TRUE(it->second[0]["error"].is_null()) << id;
   }
+}
+
+// Property: wherever the run is stopped -- SIGKILL at a random time (before
+// the first answer, mid-way or after the end), with or without the output
+// then cut at a random byte, or a finished output cut at a random byte --
+// the rerun leaves every scene exactly once, without error, and every line
+// whole. Seeded (GRACE_PROPERTY_SEED); a failure names the seed and trial.
+TEST_F(BatchRunnerTest, RandomKillOrTruncationThenRerunGivesEverySceneExactlyOnce) {
+  const std::string grace = std::string(GRACE_BINARY_DIR) + "/tools/grace";
+  ASSERT_TRUE(std::filesystem::exists(grace)) << grace;
+  const char* seed_env = std::getenv("GRACE_PROPERTY_SEED");
+  const uint64_t seed = seed_env && *seed_env ? std::strtoull(seed_env, nullptr, 10) : 20261221u;
+  std::mt19937_64 rng(seed);
+  constexpr int kScenes = 600;
+  constexpr int kTrials = 12;
+  const std::string in = dir_ + "/scenes.jsonl";
+  std::vector<std::string> lines;
+  for (int i = 0; i < kScenes; ++i) lines.push_back(SceneLine("scene-" + std::to_string(i)));
+  WriteLines(in, lines);
+  const std::string log = dir_ + "/batch.log";
+  int killed_midway = 0, cut = 0;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    SCOPED_TRACE("seed " + std::to_string(seed) + " trial " + std::to_string(trial));
+    const std::string out = dir_ + "/out-" + std::to_string(trial) + ".jsonl";
+    const std::vector<std::string> args = {grace, "batch", "--orchestrator", "127.0.0.1:" + std::to_string(port_),
+                                           "--in", in, "--out", out, "--quiet", "--batch-size",
+                                           std::to_string(1 + rng() % 32), "--concurrency",
+                                           std::to_string(1 + rng() % 4)};
+    const bool kill_it = trial % 3 != 2;  // two in three trials kill, the rest cut a finished file
+    int status = 0;
+    fake_.delay_ms = kill_it ? 10 : 0;
+    const pid_t first = Spawn(args, log);
+    ASSERT_GT(first, 0);
+    if (kill_it) {
+      // 0..600 ms: a 600-scene run at 10 ms a batch takes about 0.2-2 s here.
+      std::this_thread::sleep_for(std::chrono::milliseconds(rng() % 600));
+      kill(first, SIGKILL);
+    }
+    waitpid(first, &status, 0);
+    const size_t written = LineCount(out);
+    if (kill_it && WIFSIGNALED(status) && written < static_cast<size_t>(kScenes)) ++killed_midway;
+    if (!kill_it || rng() % 2) {
+      // Cut at a random byte, as a crash inside fwrite or a full disk leaves it.
+      std::error_code ec;
+      const auto size = std::filesystem::file_size(out, ec);
+      if (!ec && size > 0) {
+        std::filesystem::resize_file(out, rng() % (size + 1));
+        ++cut;
+      }
+    }
+    fake_.delay_ms = 0;
+    const pid_t second = Spawn(args, log);
+    ASSERT_GT(second, 0);
+    waitpid(second, &status, 0);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
+        << "rerun exit status " << status << "; log:\n" << TailOfFile(log);
+    const auto records = Records(out);
+    EXPECT_EQ(records.size(), static_cast<size_t>(kScenes));
+    for (int i = 0; i < kScenes; ++i) {
+      const std::string id = "scene-" + std::to_string(i);
+      auto it = records.find(id);
+      ASSERT_NE(it, records.end()) << id << " missing";
+      ASSERT_EQ(it->second.size(), 1u) << id;
+      EXPECT_TRUE(it->second[0]["error"].is_null()) << id;
+    }
+  }
+  std::cout << kTrials << " trials: " << killed_midway << " killed mid-way, " << cut << " outputs cut at a random byte\n";
+  // Most kills must land mid-way, or the property was not exercised.
+  EXPECT_GE(killed_midway, 3) << "of " << kTrials << " trials";
 }
 
 }  // namespace
