@@ -31,6 +31,7 @@
 
 #include "common/core/utf8.h"
 #include "grace/v1/orchestrator.grpc.pb.h"
+#include "tests/common/core/random_scene.h"
 #include "tools/grace/client/process.h"
 #include "tools/grace/client/scene_file.h"
 
@@ -282,8 +283,7 @@ TEST_F(BatchRunnerTest, SigkillMidwayThenRerunGivesEverySceneExactlyOnce) {
 TEST_F(BatchRunnerTest, RandomKillOrTruncationThenRerunGivesEverySceneExactlyOnce) {
   const std::string grace = std::string(GRACE_BINARY_DIR) + "/tools/grace";
   ASSERT_TRUE(std::filesystem::exists(grace)) << grace;
-  const char* seed_env = std::getenv("GRACE_PROPERTY_SEED");
-  const uint64_t seed = seed_env && *seed_env ? std::strtoull(seed_env, nullptr, 10) : 20261221u;
+  const uint64_t seed = core::proptest::PropertySeed();
   std::mt19937_64 rng(seed);
   constexpr int kScenes = 600;
   constexpr int kTrials = 12;
