@@ -131,6 +131,10 @@ StatusOr<Dataset> DatasetFromJsonl(std::string_view text, const std::string& nam
       j = json::parse(raw);
     } catch (const json::parse_error& e) {
       return InvalidArgument(at + ": column " + std::to_string(e.byte) + ": not valid JSON (" + e.what() + ")");
+    } catch (const json::exception& e) {
+      // A number too large for a double (1e999) is out_of_range, not a
+      // parse_error; uncaught, it ended the process (found by fuzz_own_jsonl).
+      return InvalidArgument(at + ": not valid JSON (" + e.what() + ")");
     }
     if (!j.is_object()) return InvalidArgument(at + ": expected a JSON object");
     auto field = [&](std::string_view key) { return at + ": field '" + std::string(key) + "'"; };

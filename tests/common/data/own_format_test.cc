@@ -194,6 +194,9 @@ TEST(OwnFormat, JsonlErrorsNameLineAndField) {
       {with("\"music_playing\":", "\"music_playingg\":"), "f.jsonl:3: field 'features.music_playingg' is not a feature key"},
       {with("\"scene_id\"", "\"scene\""), "f.jsonl:3: field 'scene' is not part of the format"},
       {with("{", "{{"), "f.jsonl:3: column 2: not valid JSON"},
+      // Out of a double's range: an error, not an uncaught exception (found
+      // by fuzz_own_jsonl; tests/fuzz/corpus/own_jsonl/number_overflow.jsonl).
+      {with("\"music_playing\":", "\"music_playing\":1e999,\"x\":"), "f.jsonl:3: not valid JSON"},
   };
   for (const auto& c : cases) {
     auto ds = DatasetFromJsonl(c.text, "f.jsonl");
