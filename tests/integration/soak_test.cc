@@ -20,6 +20,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -51,7 +52,24 @@ struct ProcSample {
   int64_t rss = 0;
   int fds = 0;
   int threads = 0;
+  std::string thread_names;  // "grpc_global_tim x1, default-execu x4, ..." (for a failure message)
 };
+
+// The process's threads counted by name (/proc/PID/task/*/comm).
+std::string ThreadNames(pid_t pid) {
+  std::map<std::string, int> by_name;
+  std::error_code ec;
+  for (auto it = fs::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec);
+       !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    std::ifstream comm(it->path() / "comm");
+    std::string name;
+    std::getline(comm, name);
+    ++by_name[name];
+  }
+  std::string out;
+  for (const auto& [name, n] : by_name) out += (out.empty() ? "" : ", ") + name + " x" + std::to_string(n);
+  return out;
+}
 
 ProcSample Sample(pid_t pid) {
   ProcSample s;
@@ -66,6 +84,7 @@ ProcSample Sample(pid_t pid) {
   while (std::getline(status, line)) {
     if (line.rfind("Threads:", 0) == 0) s.threads = std::atoi(line.c_str() + 8);
   }
+  s.thread_names = ThreadNames(pid);
   return s;
 }
 
@@ -285,7 +304,9 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
                                      << client::TailOfFile(procs[i]->log_file());
     EXPECT_LE(last[i].rss, warm[i].rss * 105 / 100) << procs[i]->name() << " grew more than 5% after warm-up";
     EXPECT_LE(last[i].fds, warm[i].fds) << procs[i]->name() << " holds more file descriptors than after warm-up";
-    EXPECT_LE(last[i].threads, warm[i].threads) << procs[i]->name() << " runs more threads than after warm-up";
+    EXPECT_LE(last[i].threads, warm[i].threads)
+        << procs[i]->name() << " runs more threads than after warm-up: " << warm[i].thread_names << " after warm-up, "
+        << last[i].thread_names << " at the end";
   }
 }
 
