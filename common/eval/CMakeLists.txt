@@ -5,6 +5,7 @@
 # (tests/build/link_set_test.py).
 add_library(grace_eval STATIC
   approaches.cc
+  calibration_eval.cc
   classification_metrics.cc
   corrector_training.cc
   gate_search.cc

@@ -53,6 +53,29 @@ double Accuracy(const ConfusionMatrix& cm) {
   return Ratio(cm.counts[0][0] + cm.counts[1][1], cm.total());
 }
 
+double BrierScore(std::span<const double> p, std::span<const int> y) {
+  if (p.empty() || p.size() != y.size()) return 0;
+  double sum = 0;
+  for (size_t i = 0; i < p.size(); ++i) sum += (p[i] - y[i]) * (p[i] - y[i]);
+  return sum / p.size();
+}
+
+double ExpectedCalibrationError(std::span<const double> p, std::span<const int> y, int bins) {
+  if (p.empty() || p.size() != y.size() || bins < 1) return 0;
+  std::vector<double> sum_p(bins, 0), sum_y(bins, 0), n(bins, 0);
+  for (size_t i = 0; i < p.size(); ++i) {
+    const int b = std::clamp(static_cast<int>(p[i] * bins), 0, bins - 1);
+    sum_p[b] += p[i];
+    sum_y[b] += y[i];
+    n[b] += 1;
+  }
+  double ece = 0;
+  for (int b = 0; b < bins; ++b) {
+    if (n[b] > 0) ece += std::abs(sum_y[b] - sum_p[b]) / p.size();
+  }
+  return ece;
+}
+
 MeanStd MeanAndStd(std::span<const double> values) {
   MeanStd out;
   if (values.empty()) return out;

@@ -22,6 +22,13 @@ double RecallMacro(const ConfusionMatrix& cm);
 double F1Macro(const ConfusionMatrix& cm);
 double Accuracy(const ConfusionMatrix& cm);
 
+// Calibration of probabilities p of class 1 against labels y (same length):
+// Brier score = mean (p - y)^2; expected calibration error = sum over
+// `bins` equal-width bins of [0, 1] of (share of rows) * |mean y - mean p|
+// (p = 1 falls in the last bin). 0 for empty input.
+double BrierScore(std::span<const double> p, std::span<const int> y);
+double ExpectedCalibrationError(std::span<const double> p, std::span<const int> y, int bins = 10);
+
 struct MeanStd {
   double mean = 0;
   double std = 0;  // population std (ddof = 0), as numpy's default

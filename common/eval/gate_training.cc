@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include "common/eval/calibration_eval.h"
+#include "common/eval/classification_metrics.h"
 #include "common/eval/gate_search.h"
 #include "common/eval/weak_labels.h"
 #include "common/ml/gate/gate_artifact.h"
@@ -44,7 +46,10 @@ std::vector<std::string> Notes(const GateSpec& spec) {
       "Hyper-parameters: randomized search over stratified inner folds scored by balanced accuracy, then refit "
       "on all scenes (the paper does not give its distributions; ours are under search.distributions).",
       "threshold: P(uncertain) >= threshold means uncertain; it equals the family's own decision rule where the "
-      "family has one (SVM: Platt curve at decision value 0), else 0.5."};
+      "family has one (SVM: Platt curve at decision value 0), else 0.5. It applies to the family's raw "
+      "probability, so the label is the paper's rule whatever the calibration.",
+      "calibration: the served P(uncertain) is the calibrated one (method and parameters under calibration, "
+      "fitted on out-of-fold raw probabilities); calibration.oof_p_uncertain_quantiles set --ask-rate thresholds."};
   switch (spec.family) {
     case GateFamily::kLr:
       notes.push_back("LR: liblinear L2R_LR, balanced class weights, intercept as a regularised bias feature.");
@@ -87,6 +92,30 @@ nlohmann::json CvMetricsJson(const NestedCvResult& cv) {
 
 }  // namespace
 
+// Measured (cross-fitted on the out-of-fold predictions of `grace eval
+// gate`'s outer folds; Brier / ECE, 10 bins):
+//   see the README section "Asking people (beyond the paper)" for the table;
+//   Platt is the default (TrainGateOptions::calibration).
+StatusOr<nlohmann::json> CalibrationJson(ml::CalibrationMethod method, std::span<const double> oof_raw,
+                                         std::span<const int> y, int folds, uint64_t seed) {
+  GRACE_ASSIGN_OR_RETURN(std::vector<CalibrationRow> rows, CompareCalibrations(oof_raw, y, folds, seed));
+  GRACE_ASSIGN_OR_RETURN(ml::Calibrator calibrator, ml::FitCalibrator(method, oof_raw, y));
+  std::vector<double> calibrated(oof_raw.size());
+  for (size_t i = 0; i < oof_raw.size(); ++i) calibrated[i] = calibrator.Apply(oof_raw[i]);
+  std::vector<double> quantiles;
+  for (int q = 0; q <= 100; ++q) quantiles.push_back(ml::Quantile(calibrated, q / 100.0));
+  nlohmann::json j = calibrator.ToJson();
+  j["fitted_on"] = "raw P(uncertain) of every scene from models fitted on the other folds (" + std::to_string(folds) +
+                   " stratified folds, the artifact's hyper-parameters)";
+  j["scenes"] = oof_raw.size();
+  j["comparison"] = CalibrationRowsJson(rows);
+  j["comparison_method"] = "each method fitted on 4/5 of the out-of-fold predictions, scored on the rest; ECE 10 bins";
+  j["oof_brier"] = BrierScore(calibrated, y);
+  j["oof_ece"] = ExpectedCalibrationError(calibrated, y);
+  j["oof_p_uncertain_quantiles"] = quantiles;
+  return j;
+}
+
 Eigen::MatrixXd SceneFeatureMatrix(const data::Dataset& dataset) {
   return ml::ModelFeatureMatrix(dataset.scenes, dataset.kind);
 }
@@ -127,6 +156,13 @@ StatusOr<nlohmann::json> TrainGateArtifact(const data::Dataset& dataset, const G
   StatusOr<SearchResult> search = RandomSearch(spec, x, y, all, options.seed + 999, cv);
   if (!search.ok()) return search.status().WithContext("hyper-parameter search");
   const HyperParams& best = search->candidates[search->best];
+
+  StatusOr<std::vector<double>> oof = OutOfFoldProbabilities(spec, best, x, y, options.calibration_folds,
+                                                             options.seed + 31, cv.threads);
+  if (!oof.ok()) return oof.status().WithContext("out-of-fold probabilities for calibration");
+  StatusOr<nlohmann::json> calibration =
+      CalibrationJson(options.calibration, *oof, y, options.calibration_folds, options.seed + 37);
+  if (!calibration.ok()) return calibration.status().WithContext("calibration");
 
   FitOptions fit;
   fit.seed = options.seed;
@@ -176,6 +212,7 @@ StatusOr<nlohmann::json> TrainGateArtifact(const data::Dataset& dataset, const G
                         {"distributions", SearchSpaceDescription(spec.family)},
                         {"best_inner_balanced_accuracy", search->mean_scores[search->best]}};
   artifact["threshold"] = model->threshold();
+  artifact["calibration"] = std::move(*calibration);
   artifact["notes"] = Notes(spec);
   artifact["model"] = model->ToJson();
   return artifact;

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
 
 #include <Eigen/Dense>
@@ -14,6 +15,7 @@
 #include "common/core/status.h"
 #include "common/data/dataset.h"
 #include "common/eval/nested_cv.h"
+#include "common/ml/gate/calibration.h"
 #include "common/ml/gate/gate_model.h"
 
 namespace grace::eval {
@@ -31,7 +33,23 @@ struct TrainGateOptions {
   NestedCvOptions cv;        // folds, candidates, threads, progress
   bool run_nested_cv = true; // the CV metrics in the artifact; off for quick tests
   int kmeans_restarts = 10;
+  // The calibration of P(uncertain) written into the artifact, fitted on
+  // out-of-fold raw probabilities (calibration_folds stratified folds, the
+  // chosen hyper-parameters). Platt: measured best (or tied) by Brier score
+  // and ECE on real MANNERS-DB and on the twin, and strictly monotone, so
+  // --ask-rate's quantile thresholds have no ties; the table is in
+  // gate_training.cc and the README ("Asking people").
+  ml::CalibrationMethod calibration = ml::CalibrationMethod::kPlatt;
+  int calibration_folds = 5;
 };
+
+// The artifact's "calibration" field: the method and its parameters, what it
+// was fitted on, the cross-fitted comparison of all methods on the same
+// out-of-fold predictions, and 101 quantiles (0, 1, ..., 100%) of the
+// calibrated out-of-fold P(uncertain), from which --ask-rate R takes its
+// threshold (the 1 - R quantile).
+StatusOr<nlohmann::json> CalibrationJson(ml::CalibrationMethod method, std::span<const double> oof_raw,
+                                         std::span<const int> y, int folds, uint64_t seed);
 
 StatusOr<nlohmann::json> TrainGateArtifact(const data::Dataset& dataset, const ml::GateSpec& spec,
                                            const TrainGateOptions& options);

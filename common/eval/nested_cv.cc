@@ -53,14 +53,21 @@ struct Scores {
   double balanced_accuracy, f1_macro, precision_macro;
 };
 
+// With `probability`, the model is fitted with probability outputs (libsvm's
+// Platt CV; labels do not change) and its raw P(uncertain) on the test rows
+// is written there, for calibration.
 StatusOr<Scores> FitAndScore(const GateSpec& spec, const HyperParams& params, const Eigen::MatrixXd& x,
-                             std::span<const int> y, const data::Fold& fold, uint64_t seed) {
+                             std::span<const int> y, const data::Fold& fold, uint64_t seed,
+                             std::vector<double>* probability = nullptr) {
   const std::vector<int> ytrain = Pick(y, fold.train);
   FitOptions fit;
   fit.seed = seed;
   fit.balanced_class_weights = true;  // GateModel applies it only where the spec says
+  fit.probability = probability != nullptr;
   GRACE_ASSIGN_OR_RETURN(GateModel model, GateModel::Fit(spec, params, Rows(x, fold.train), ytrain, fit));
-  const std::vector<int> predicted = model.PredictLabel(Rows(x, fold.test));
+  const Eigen::MatrixXd test = Rows(x, fold.test);
+  if (probability != nullptr) *probability = model.PredictProbability(test);
+  const std::vector<int> predicted = model.PredictLabel(test);
   const ConfusionMatrix cm = Confusion(Pick(y, fold.test), predicted);
   return Scores{BalancedAccuracy(cm), F1Macro(cm), PrecisionMacro(cm)};
 }
@@ -137,6 +144,30 @@ Status CheckInputs(const Eigen::MatrixXd& x, std::span<const int> y, const Neste
 
 }  // namespace
 
+StatusOr<std::vector<double>> OutOfFoldProbabilities(const GateSpec& spec, const HyperParams& params,
+                                                     const Eigen::MatrixXd& x, std::span<const int> y, int folds,
+                                                     uint64_t seed, int threads) {
+  if (static_cast<Eigen::Index>(y.size()) != x.rows()) return InvalidArgument("out-of-fold: rows and labels differ");
+  const std::vector<data::Fold> split = data::StratifiedKFold(y, folds, seed);
+  if (static_cast<int>(split.size()) != folds) {
+    return InvalidArgument("out-of-fold: cannot make " + std::to_string(folds) + " stratified folds of " +
+                           std::to_string(y.size()) + " rows");
+  }
+  std::vector<double> out(y.size(), 0.0);
+  std::vector<Status> errors(split.size());
+  ParallelFor(folds, threads, [&](int f) {
+    std::vector<double> p;
+    StatusOr<Scores> r = FitAndScore(spec, params, x, y, split[f], FitSeed(seed, f, -2, -2), &p);
+    if (!r.ok()) {
+      errors[f] = r.status();
+      return;
+    }
+    for (size_t i = 0; i < p.size(); ++i) out[split[f].test[i]] = p[i];
+  });
+  for (const Status& e : errors) GRACE_RETURN_IF_ERROR(e);
+  return out;
+}
+
 void ParallelFor(int n, int threads, const std::function<void(int)>& fn) {
   const int workers = std::max(1, std::min(threads, n));
   if (workers == 1) {
@@ -199,7 +230,7 @@ StatusOr<NestedCvResult> RunNestedCv(const GateSpec& spec, const Eigen::MatrixXd
   ParallelFor(static_cast<int>(outer.size()), options.threads, [&](int f) {
     OuterFoldResult& o = result.outer[f];
     StatusOr<Scores> r = FitAndScore(spec, o.search.candidates[o.search.best], x, y, o.fold,
-                                     FitSeed(options.seed, f, -1, -1));
+                                     FitSeed(options.seed, f, -1, -1), &o.test_probability);
     if (r.ok()) {
       o.balanced_accuracy = r->balanced_accuracy;
       o.f1_macro = r->f1_macro;

@@ -47,6 +47,9 @@ struct OuterFoldResult {
   double balanced_accuracy = 0;
   double f1_macro = 0;
   double precision_macro = 0;
+  // The winner's raw P(uncertain) on fold.test (same order): pooled over
+  // the folds, the out-of-fold predictions calibration is measured on.
+  std::vector<double> test_probability;
 };
 
 struct NestedCvResult {
@@ -72,6 +75,14 @@ StatusOr<SearchResult> RandomSearch(const ml::GateSpec& spec, const Eigen::Matri
 // Fold indices, candidates, chosen hyper-parameters and fold scores, for the
 // parity script (tests/common/eval/sklearn_parity.py) and for audits.
 nlohmann::json NestedCvToJson(const NestedCvResult& result, bool with_folds);
+
+// Raw P(uncertain) of every row from a model fitted (with probability
+// outputs) on the other folds: `folds` stratified folds drawn with seed,
+// the same hyper-parameters in each. What the artifact's calibrator is
+// fitted on.
+StatusOr<std::vector<double>> OutOfFoldProbabilities(const ml::GateSpec& spec, const ml::HyperParams& params,
+                                                     const Eigen::MatrixXd& x, std::span<const int> y, int folds,
+                                                     uint64_t seed, int threads);
 
 // Runs fn(0..n-1) on up to `threads` threads.
 void ParallelFor(int n, int threads, const std::function<void(int)>& fn);

@@ -37,12 +37,12 @@ Status ClassifyScenes(const ml::GatePredictor& model, const grace::v1::ClassifyR
   // The encoding training used (core::ModelFeatures): a MANNERS-DB gate
   // reads the 29 features and ignores the robot.
   const Eigen::MatrixXd x = ml::ModelFeatureMatrix(scenes, model.kind());
-  const std::vector<double> p = model.PredictUncertainProbability(x);
+  GRACE_ASSIGN_OR_RETURN(ml::GatePredictor::Answer answer, model.CheckedClassify(x));
+  const std::vector<double>& p = answer.p_uncertain;
   if (static_cast<int>(p.size()) != n) {
     return Internal("gate model returned " + std::to_string(p.size()) + " probabilities for " + std::to_string(n) +
                     " scenes");
   }
-  const double threshold = model.threshold();
   const Eigen::MatrixXd scaled = request.return_scaled_features() ? model.ScaleFeatures(x) : Eigen::MatrixXd();
   response->mutable_results()->Reserve(n);
   for (int i = 0; i < n; ++i) {
@@ -55,7 +55,9 @@ Status ClassifyScenes(const ml::GatePredictor& model, const grace::v1::ClassifyR
     auto* result = response->add_results();
     result->set_scene_id(request.scenes(i).scene_id());
     result->set_p_uncertain(p[i]);
-    result->set_label(p[i] >= threshold ? grace::v1::CERTAINTY_UNCERTAIN : grace::v1::CERTAINTY_CERTAIN);
+    // The label is the paper's rule on the raw probability (calibration does
+    // not move it); p_uncertain is the calibrated probability.
+    result->set_label(answer.uncertain[i] ? grace::v1::CERTAINTY_UNCERTAIN : grace::v1::CERTAINTY_CERTAIN);
     if (scaled.rows() == n) {
       result->mutable_scaled_features()->Reserve(static_cast<int>(scaled.cols()));
       for (Eigen::Index c = 0; c < scaled.cols(); ++c) result->add_scaled_features(scaled(i, c));

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/data/own_format.h"
+#include "common/eval/calibration_eval.h"
 #include "common/eval/gate_search.h"
 #include "common/eval/gate_training.h"
 #include "common/eval/nested_cv.h"
@@ -68,6 +69,7 @@ struct TrainArgs {
   uint64_t seed = 0;
   int candidates = 0, threads = 2;
   bool no_cv = false;
+  std::string calibration = "platt";
 };
 
 int RunTrain(const TrainArgs& a) {
@@ -77,6 +79,9 @@ int RunTrain(const TrainArgs& a) {
   if (!spec.ok()) return Fail("train gate", spec.status());
   if (a.oversample) spec->oversample = true;
   eval::TrainGateOptions opt;
+  StatusOr<ml::CalibrationMethod> calibration = ml::ParseCalibrationMethod(a.calibration);
+  if (!calibration.ok()) return Fail("train gate", calibration.status().WithContext("--calibration"));
+  opt.calibration = *calibration;
   opt.seed = a.seed;
   opt.run_nested_cv = !a.no_cv;
   opt.cv.candidates = a.candidates;
@@ -99,7 +104,11 @@ int RunTrain(const TrainArgs& a) {
   std::cout << fmt::format("wrote {} ({})\n", a.out, (*artifact)["model_id"].get<std::string>());
   std::cout << fmt::format("  data: {} [{}]\n", DatasetLabel(*ds), (*artifact)["dataset"]["hash"].get<std::string>());
   std::cout << "  hyper-parameters: " << (*artifact)["hyper_parameters"].dump() << "\n";
-  std::cout << fmt::format("  threshold: {:.4f}\n", (*artifact)["threshold"].get<double>());
+  std::cout << fmt::format("  threshold: {:.4f} (on the raw probability)\n", (*artifact)["threshold"].get<double>());
+  const auto& cal = (*artifact)["calibration"];
+  std::cout << fmt::format("  calibration: {} {} (out-of-fold Brier {:.4f}, ECE {:.4f}; compared: {})\n",
+                           cal["method"].get<std::string>(), cal["params"].dump(), cal["oof_brier"].get<double>(),
+                           cal["oof_ece"].get<double>(), cal["comparison"].dump());
   if (opt.run_nested_cv) {
     const auto& m = (*artifact)["cv_metrics"];
     std::cout << fmt::format("  nested CV: balanced accuracy {:.3f} ± {:.3f}, macro F1 {:.3f} ± {:.3f}, "
@@ -184,6 +193,23 @@ int RunEval(const EvalArgs& a) {
     std::cout << fmt::format("{:<10} {:>15} {:>15} {:>17} {:>6} {:>8.1f}\n", DisplayName(r.spec),
                              Cell(r.balanced_accuracy), Cell(r.f1_macro), Cell(r.precision_macro), cand, r.seconds);
   }
+  // Calibration of P(uncertain) on the pooled outer-fold predictions.
+  std::vector<std::vector<eval::CalibrationRow>> calibration;
+  for (const eval::NestedCvResult& r : results) {
+    StatusOr<std::vector<eval::CalibrationRow>> c = eval::CompareCalibrations(r, weak->label, a.seed);
+    if (!c.ok()) return Fail("eval gate", c.status().WithContext(r.spec.name()));
+    calibration.push_back(std::move(*c));
+  }
+  std::cout << "\nP(uncertain) calibration on the outer folds' out-of-fold predictions (each calibrator fitted on "
+               "4/5 of them, scored on the rest; ECE 10 bins; lower is better)\n";
+  std::cout << fmt::format("{:<10} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8}\n", "model", "Brier", "Platt", "isotonic",
+                           "ECE", "Platt", "isotonic");
+  for (size_t k = 0; k < results.size(); ++k) {
+    const auto& c = calibration[k];
+    std::cout << fmt::format("{:<10} {:>8.4f} {:>8.4f} {:>8.4f} {:>8.4f} {:>8.4f} {:>8.4f}\n",
+                             DisplayName(results[k].spec), c[0].brier, c[1].brier, c[2].brier, c[0].ece, c[1].ece,
+                             c[2].ece);
+  }
   std::cout << fmt::format("\nweak labels (k-means++ k=2, 10 restarts, inertia {:.2f}):\n", weak->inertia);
   for (int c = 0; c < 2; ++c) {
     std::cout << fmt::format("  {:<9} {:>4} scenes ({:.1f}%), mean log-variance {:.3f} ± {:.3f}\n",
@@ -201,6 +227,7 @@ int RunEval(const EvalArgs& a) {
       nlohmann::json m = eval::NestedCvToJson(r, false);
       m["search_space"] = eval::SearchSpaceDescription(r.spec.family);
       m["candidates"] = a.candidates > 0 ? a.candidates : eval::DefaultCandidateCount(r.spec.family);
+      m["calibration"] = eval::CalibrationRowsJson(calibration[static_cast<size_t>(&r - results.data())]);
       j[r.spec.name()] = std::move(m);
     }
     j["weak_labels"] = WeakLabelsJson(*weak);
@@ -251,6 +278,10 @@ void Register(CLI::App& root) {
       ->default_val(0);
   gate_train->add_option("--threads", t->threads, "Worker threads")->default_val(2);
   gate_train->add_flag("--no-cv", t->no_cv, "Skip the nested CV that fills the artifact's cv_metrics");
+  gate_train->add_option("--calibration", t->calibration,
+                         "Calibration of P(uncertain), fitted on out-of-fold predictions: none, platt or isotonic "
+                         "(platt: measured best, see README)")
+      ->capture_default_str();
   gate_train->add_option("--out", t->out, "Artifact file (JSON)")->required();
   gate_train->callback([t] { ExitCode() = RunTrain(*t); });
 

@@ -2,6 +2,7 @@
 # interface (fit, predict, save, load), the feature standardiser and
 # oversampling, and the gate artifact the gate service loads.
 add_library(grace_ml_gate STATIC
+  calibration.cc
   gate_artifact.cc
   gate_knn.cc
   gate_lr.cc

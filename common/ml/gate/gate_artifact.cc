@@ -108,6 +108,25 @@ StatusOr<std::unique_ptr<GatePredictor>> GatePredictor::FromJson(const nlohmann:
     if (!(p->threshold_ >= 0 && p->threshold_ <= 1)) {
       return InvalidArgument("gate artifact threshold " + j["threshold"].dump() + " outside [0, 1]");
     }
+    if (j.contains("calibration") && !j["calibration"].is_null()) {
+      StatusOr<Calibrator> c = Calibrator::FromJson(j["calibration"]);
+      if (!c.ok()) return c.status().WithContext("gate artifact");
+      p->calibrator_ = std::move(*c);
+      if (j["calibration"].contains("oof_p_uncertain_quantiles")) {
+        const auto& q = j["calibration"]["oof_p_uncertain_quantiles"];
+        if (!q.is_array() || q.size() < 2) {
+          return InvalidArgument("gate artifact calibration.oof_p_uncertain_quantiles must be an array of >= 2");
+        }
+        for (size_t k = 0; k < q.size(); ++k) {
+          const double v = q[k].is_number() ? q[k].get<double>() : -1;
+          if (!(v >= 0 && v <= 1) || (k > 0 && v < p->oof_quantiles_.back())) {
+            return InvalidArgument("gate artifact calibration.oof_p_uncertain_quantiles[" + std::to_string(k) +
+                                   "] = " + q[k].dump() + " is not an ascending probability");
+          }
+          p->oof_quantiles_.push_back(v);
+        }
+      }
+    }
     StatusOr<GateFamily> fam = ParseGateFamily(p->family_);
     if (!fam.ok()) return fam.status().WithContext("gate artifact");
     StatusOr<GateModel> model = GateModel::FromJson(j["model"], expected);
@@ -131,7 +150,26 @@ StatusOr<std::vector<double>> GatePredictor::CheckedPredict(const Eigen::MatrixX
                            " features per scene, got " + std::to_string(x.cols()));
   }
   if (!x.allFinite()) return InvalidArgument("gate input contains NaN or infinity");
-  return model_->PredictProbability(x);
+  std::vector<double> p = model_->PredictProbability(x);
+  for (double& v : p) v = calibrator_.Apply(v);
+  return p;
+}
+
+StatusOr<GatePredictor::Answer> GatePredictor::CheckedClassify(const Eigen::MatrixXd& x) const {
+  if (x.cols() != feature_count()) {
+    return InvalidArgument("gate model " + model_id_ + " takes " + std::to_string(feature_count()) +
+                           " features per scene, got " + std::to_string(x.cols()));
+  }
+  if (!x.allFinite()) return InvalidArgument("gate input contains NaN or infinity");
+  Answer a;
+  a.p_uncertain = model_->PredictProbability(x);
+  a.uncertain.resize(a.p_uncertain.size());
+  for (size_t i = 0; i < a.p_uncertain.size(); ++i) {
+    // NaN is neither >= nor <: uncertain (fail closed); the service refuses it anyway.
+    a.uncertain[i] = a.p_uncertain[i] < threshold_ ? 0 : 1;
+    a.p_uncertain[i] = calibrator_.Apply(a.p_uncertain[i]);
+  }
+  return a;
 }
 
 std::vector<double> GatePredictor::PredictUncertainProbability(const Eigen::MatrixXd& x) const {
@@ -145,10 +183,8 @@ Eigen::MatrixXd GatePredictor::ScaleFeatures(const Eigen::MatrixXd& x) const {
 }
 
 std::vector<int> GatePredictor::PredictUncertain(const Eigen::MatrixXd& x) const {
-  const std::vector<double> p = PredictUncertainProbability(x);
-  std::vector<int> out(p.size());
-  for (size_t i = 0; i < p.size(); ++i) out[i] = p[i] >= threshold_ ? 1 : 0;
-  return out;
+  StatusOr<Answer> a = CheckedClassify(x);
+  return a.ok() ? std::move(a->uncertain) : std::vector<int>{};
 }
 
 }  // namespace grace::ml

@@ -8,7 +8,9 @@
 //   normalized, scenes, annotations, hash}, feature_schema {count, names},
 //   weak_labels {...}, hyper_parameters, search {...}, cv_metrics
 //   {balanced_accuracy|f1_macro|precision_macro: {mean, std, folds}},
-//   threshold, notes [...], model {family, oversample, hyper_parameters,
+//   threshold, calibration {method, params, ..., oof_p_uncertain_quantiles}
+//   (optional: artifacts written before it load uncalibrated), notes [...],
+//   model {family, oversample, hyper_parameters,
 //   scaler {mean, scale}, payload (the library model: liblinear / libsvm
 //   coefficients and support vectors, xgboost JSON model text, KNN rows, MLP
 //   weights)}.
@@ -25,6 +27,7 @@
 
 #include "common/core/schema.h"
 #include "common/core/status.h"
+#include "common/ml/gate/calibration.h"
 #include "common/ml/gate/gate_model.h"
 
 namespace grace::ml {
@@ -55,21 +58,33 @@ class GatePredictor {
   core::DatasetKind kind() const { return kind_; }
   const std::string& model_id() const { return model_id_; }
   const std::string& family() const { return family_; }
+  // Applies to the family's RAW probability (the paper's rule: the
+  // classifier's own decision), not to the calibrated one served.
   double threshold() const { return threshold_; }
+  const Calibrator& calibrator() const { return calibrator_; }
+  // 101 quantiles of the calibrated out-of-fold P(uncertain), ascending;
+  // empty for artifacts without calibration.
+  const std::vector<double>& oof_quantiles() const { return oof_quantiles_; }
   // The artifact without the model payload.
   const nlohmann::json& metadata() const { return metadata_; }
   int feature_count() const { return core::ModelFeatureCount(kind_); }
 
   // Rows = scenes, cols = core::ModelFeatureCount(kind()), RAW features (the
-  // scaler is applied inside). Returns an empty vector when the column
-  // count is wrong or a value is not finite; CheckedPredict says why.
+  // scaler is applied inside). The calibrated P(uncertain). Returns an empty
+  // vector when the column count is wrong or a value is not finite;
+  // CheckedPredict says why.
   std::vector<double> PredictUncertainProbability(const Eigen::MatrixXd& x) const;
   StatusOr<std::vector<double>> CheckedPredict(const Eigen::MatrixXd& x) const;
+  struct Answer {
+    std::vector<double> p_uncertain;  // calibrated
+    std::vector<int> uncertain;       // raw probability >= threshold()
+  };
+  StatusOr<Answer> CheckedClassify(const Eigen::MatrixXd& x) const;
   // The features as the model sees them (after the artifact's scaler): the
   // space where the orchestrator's preference memory compares scenes.
   // Empty when the column count is wrong.
   Eigen::MatrixXd ScaleFeatures(const Eigen::MatrixXd& x) const;
-  // probability >= threshold()
+  // raw probability >= threshold()
   std::vector<int> PredictUncertain(const Eigen::MatrixXd& x) const;
 
  private:
@@ -77,6 +92,8 @@ class GatePredictor {
   core::DatasetKind kind_ = core::DatasetKind::kMannersDb;
   std::string model_id_, family_;
   double threshold_ = 0.5;
+  Calibrator calibrator_;
+  std::vector<double> oof_quantiles_;
   nlohmann::json metadata_;
   std::unique_ptr<GateModel> model_;
 };

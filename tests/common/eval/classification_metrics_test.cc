@@ -42,5 +42,15 @@ TEST(ClassificationMetricsTest, MeanAndPopulationStd) {
   EXPECT_NEAR(m.std, std::sqrt(0.02 / 3), 1e-12);
 }
 
+TEST(ClassificationMetricsTest, BrierAndExpectedCalibrationError) {
+  const std::vector<double> p = {0.1, 0.1, 0.9, 0.9, 0.5};
+  const std::vector<int> y = {0, 1, 1, 1, 0};
+  EXPECT_NEAR(BrierScore(p, y), (0.01 + 0.81 + 0.01 + 0.01 + 0.25) / 5, 1e-12);
+  // Bins: [0.1, 0.2): p 0.1, y mean 0.5 -> 2/5 * 0.4; [0.9, 1]: 2/5 * 0.1; [0.5, 0.6): 1/5 * 0.5.
+  EXPECT_NEAR(ExpectedCalibrationError(p, y), 0.4 * 0.4 + 0.4 * 0.1 + 0.2 * 0.5, 1e-12);
+  // Perfectly calibrated within each bin.
+  EXPECT_NEAR(ExpectedCalibrationError(std::vector<double>{0.5, 0.5, 1.0}, std::vector<int>{0, 1, 1}), 0.0, 1e-12);
+}
+
 }  // namespace
 }  // namespace grace::eval

@@ -98,6 +98,42 @@ TEST_F(ArtifactTest, WriteLoadPredict) {
   EXPECT_TRUE((*p)->PredictUncertainProbability(Eigen::MatrixXd::Zero(2, 32)).empty());
 }
 
+// The calibration field (issue 14): method and parameters fitted on
+// out-of-fold predictions, the comparison and the out-of-fold quantiles;
+// the served probability is calibrated, the label stays the raw rule, and
+// an artifact written before the field loads and serves raw probabilities.
+TEST_F(ArtifactTest, CalibrationIsStoredAndOldArtifactsLoadUncalibrated) {
+  const nlohmann::json artifact = Train(GateFamily::kLr);
+  ASSERT_TRUE(artifact.contains("calibration"));
+  const auto& cal = artifact["calibration"];
+  EXPECT_EQ(cal["method"], "platt");
+  EXPECT_TRUE(cal["params"].contains("a"));
+  for (const char* m : {"none", "platt", "isotonic"}) EXPECT_TRUE(cal["comparison"].contains(m)) << m;
+  ASSERT_EQ(cal["oof_p_uncertain_quantiles"].size(), 101u);
+  StatusOr<std::unique_ptr<GatePredictor>> calibrated = GatePredictor::FromJson(artifact);
+  ASSERT_TRUE(calibrated.ok()) << calibrated.status().ToString();
+  EXPECT_EQ((*calibrated)->oof_quantiles().size(), 101u);
+  nlohmann::json old = artifact;
+  old.erase("calibration");
+  StatusOr<std::unique_ptr<GatePredictor>> raw = GatePredictor::FromJson(old);
+  ASSERT_TRUE(raw.ok()) << raw.status().ToString();
+  EXPECT_TRUE((*raw)->oof_quantiles().empty());
+  const Eigen::MatrixXd x = SceneFeatureMatrix(ToyDataset());
+  const std::vector<double> p_raw = (*raw)->PredictUncertainProbability(x);
+  const std::vector<double> p_cal = (*calibrated)->PredictUncertainProbability(x);
+  ASSERT_EQ(p_raw.size(), p_cal.size());
+  for (size_t i = 0; i < p_raw.size(); ++i) {
+    EXPECT_DOUBLE_EQ(p_cal[i], (*calibrated)->calibrator().Apply(p_raw[i]));
+  }
+  EXPECT_EQ((*raw)->PredictUncertain(x), (*calibrated)->PredictUncertain(x));
+  // A broken calibration is refused, naming the field.
+  nlohmann::json bad = artifact;
+  bad["calibration"]["oof_p_uncertain_quantiles"][3] = 2.0;
+  StatusOr<std::unique_ptr<GatePredictor>> r = GatePredictor::FromJson(bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("oof_p_uncertain_quantiles[3]"), std::string::npos);
+}
+
 TEST_F(ArtifactTest, ConcurrentPredictionsAgree) {
   for (GateFamily f : {GateFamily::kGb, GateFamily::kMlp}) {
     StatusOr<std::unique_ptr<GatePredictor>> p = GatePredictor::FromJson(Train(f));
