@@ -20,6 +20,7 @@
 
 #include "common/ml/nn/grace_model.h"
 #include "common/ml/nn/autoencoder.h"
+#include "common/ml/nn/layers.h"
 #include "common/ml/nn/trainer.h"
 
 namespace {
@@ -93,6 +94,33 @@ void BM_CppInfer(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * state.range(0));
 }
 BENCHMARK(BM_CppInfer)->Name("cpp/infer")->Arg(1)->Arg(256);
+
+// The dense kernels side by side (issue 14, point 4): the GEMM that
+// training uses (Dense::Forward, Eigen; rounds a column by its place in the
+// batch) and the position-independent per-column product inference uses
+// (Dense::Infer). Args: batch, in, out (the encoder's first layer 129 ->
+// 256 and the score head 256 -> 9).
+template <bool kPerColumn>
+void BM_Dense(benchmark::State& state) {
+  const int batch = static_cast<int>(state.range(0)), in = static_cast<int>(state.range(1)),
+            out = static_cast<int>(state.range(2));
+  grace::ml::nn::Rng rng(5);
+  grace::ml::nn::Dense d(in, out);
+  d.InitTorchDefault(rng);
+  Matrix x(in, batch), y;
+  for (Eigen::Index i = 0; i < x.size(); ++i) x.data()[i] = grace::ml::nn::UniformFloat(rng, 1.0f);
+  for (auto _ : state) {
+    if (kPerColumn) {
+      d.Infer(x, y);
+    } else {
+      d.Forward(x, y);
+    }
+    benchmark::DoNotOptimize(y.data());
+  }
+  state.SetItemsProcessed(state.iterations() * batch);
+}
+BENCHMARK(BM_Dense<false>)->Name("cpp/dense_gemm")->Args({1, 129, 256})->Args({256, 129, 256})->Args({256, 256, 9});
+BENCHMARK(BM_Dense<true>)->Name("cpp/dense_per_column")->Args({1, 129, 256})->Args({256, 129, 256})->Args({256, 256, 9});
 
 void BM_CppTrainEpoch(benchmark::State& state) {
   const auto samples = TrainSamples();

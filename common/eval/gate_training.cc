@@ -92,10 +92,29 @@ nlohmann::json CvMetricsJson(const NestedCvResult& cv) {
 
 }  // namespace
 
-// Measured (cross-fitted on the out-of-fold predictions of `grace eval
-// gate`'s outer folds; Brier / ECE, 10 bins):
-//   see the README section "Asking people (beyond the paper)" for the table;
-//   Platt is the default (TrainGateOptions::calibration).
+// Which calibration, measured by `grace eval gate` (cross-fitted on the
+// outer folds' out-of-fold predictions; Brier / ECE with 10 bins; raw,
+// Platt, isotonic):
+//   real MANNERS-DB (5x5, Table I's candidates)
+//     LR        0.2312 0.2185 0.2185 / 0.1107 0.0251 0.0554
+//     RF        0.2286 0.2193 0.2225 / 0.0966 0.0331 0.0423
+//     SVM       0.2205 0.2209 0.2222 / 0.0199 0.0274 0.0256
+//     SVM (B)   0.2188 0.2180 0.2192 / 0.0533 0.0316 0.0340
+//     GB        0.2293 0.2277 0.2311 / 0.0616 0.0410 0.0376
+//     GB (Ov)   0.2360 0.2342 0.2372 / 0.1077 0.0543 0.0643
+//     KNN       0.2296 0.2335 0.2263 / 0.0676 0.0481 0.0310
+//     KNN (Ov)  0.2472 0.2370 0.2295 / 0.1336 0.0108 0.0404
+//     MLP       0.2392 0.2251 0.2276 / 0.1116 0.0412 0.0441
+//     MLP (Ov)  0.2334 0.2221 0.2253 / 0.1031 0.0366 0.0429
+//   SYNTHETIC twin v3 (5x3, 3 candidates)
+//     LR        0.2427 0.2305 0.2305 / 0.1114 0.0205 0.0139
+//     SVM       0.2278 0.2282 0.2291 / 0.0109 0.0139 0.0156
+//     RF        0.2383 0.2275 0.2280 / 0.1071 0.0194 0.0184
+// Platt has the lowest Brier on 7 of 10 real rows and the lowest ECE on 6;
+// isotonic wins 3 ECE rows and overfits more with 600 training scenes; the
+// SVM's own libsvm Platt probabilities are already calibrated (Platt on top
+// costs 0.0004 Brier there). Platt is the default (TrainGateOptions), also
+// because it is strictly monotone (no ties for --ask-rate thresholds).
 StatusOr<nlohmann::json> CalibrationJson(ml::CalibrationMethod method, std::span<const double> oof_raw,
                                          std::span<const int> y, int folds, uint64_t seed) {
   GRACE_ASSIGN_OR_RETURN(std::vector<CalibrationRow> rows, CompareCalibrations(oof_raw, y, folds, seed));

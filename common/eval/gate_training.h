@@ -35,9 +35,9 @@ struct TrainGateOptions {
   int kmeans_restarts = 10;
   // The calibration of P(uncertain) written into the artifact, fitted on
   // out-of-fold raw probabilities (calibration_folds stratified folds, the
-  // chosen hyper-parameters). Platt: measured best (or tied) by Brier score
-  // and ECE on real MANNERS-DB and on the twin, and strictly monotone, so
-  // --ask-rate's quantile thresholds have no ties; the table is in
+  // chosen hyper-parameters). Platt: the lowest Brier score on most rows
+  // on real MANNERS-DB and on the twin, and strictly monotone, so
+  // --ask-rate's quantile thresholds have no ties; the measured table is in
   // gate_training.cc and the README ("Asking people").
   ml::CalibrationMethod calibration = ml::CalibrationMethod::kPlatt;
   int calibration_folds = 5;

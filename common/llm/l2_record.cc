@@ -1,6 +1,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/llm/l2_cache.h"
+#include "common/store/store_spec.h"
 
 namespace grace::llm {
 
@@ -36,13 +37,7 @@ StatusOr<CacheRecord> ParseRecord(std::string_view json, std::string_view where)
   return r;
 }
 
-std::string RedactL2Spec(std::string_view spec) {
-  if (spec.rfind("redis://", 0) != 0) return std::string(spec);
-  const std::string rest(spec.substr(8));
-  const auto at = rest.rfind('@');
-  if (at == std::string::npos) return std::string(spec);
-  return "redis://***@" + rest.substr(at + 1);
-}
+std::string RedactL2Spec(std::string_view spec) { return store::RedactStoreSpec(spec); }
 
 StatusOr<std::unique_ptr<L2Cache>> OpenL2Cache(std::string_view spec, const L2Options& options) {
   if (spec.empty() || spec == "none") return std::unique_ptr<L2Cache>();

@@ -1,5 +1,7 @@
 #include "common/llm/scorer.h"
 
+#include "common/store/store_spec.h"
+
 #include <fstream>
 
 #include <algorithm>
@@ -54,13 +56,8 @@ StatusOr<std::unique_ptr<LlmScorer>> LlmScorer::Create(const ScorerConfig& confi
   L2Options l2_options;
   l2_options.redis_ttl_seconds = config.redis_ttl_seconds;
   if (!config.redis_password_file.empty()) {
-    std::ifstream in(config.redis_password_file);
-    if (!in) return FailedPrecondition("--redis-password-file " + config.redis_password_file + " cannot be read");
-    std::getline(in, l2_options.redis_password);
-    while (!l2_options.redis_password.empty() &&
-           (l2_options.redis_password.back() == '\r' || l2_options.redis_password.back() == ' ')) {
-      l2_options.redis_password.pop_back();
-    }
+    GRACE_ASSIGN_OR_RETURN(l2_options.redis_password,
+                           store::ReadPasswordFile(config.redis_password_file, "--redis-password-file"));
   }
   GRACE_ASSIGN_OR_RETURN(auto l2, OpenL2Cache(config.l2.empty() ? DefaultL2Spec() : config.l2, l2_options));
   s->metrics_ = std::make_shared<LlmMetrics>(std::move(registry), std::string(s->backend_->kind()));

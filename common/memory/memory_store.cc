@@ -15,12 +15,14 @@ StatusOr<std::unique_ptr<MemoryStore>> OpenRedisMemory(const store::StoreSpec& s
                                                        std::string key_prefix);
 
 StatusOr<std::unique_ptr<MemoryStore>> OpenMemoryStore(std::string_view spec, MemoryLimits limits,
-                                                       std::string_view flag, std::string key_prefix) {
+                                                       std::string_view flag, std::string key_prefix,
+                                                       std::string redis_password) {
   if (limits.per_user_cap < 1) {
     return InvalidArgument("memory per-user cap " + std::to_string(limits.per_user_cap) + " must be at least 1");
   }
   if (limits.ttl_ms < 0) return InvalidArgument("memory TTL " + std::to_string(limits.ttl_ms) + " ms is negative");
-  GRACE_ASSIGN_OR_RETURN(const store::StoreSpec parsed, store::ParseStoreSpec(spec, flag));
+  GRACE_ASSIGN_OR_RETURN(store::StoreSpec parsed, store::ParseStoreSpec(spec, flag));
+  if (parsed.password.empty()) parsed.password = std::move(redis_password);
   switch (parsed.kind) {
     case store::StoreSpec::Kind::kNone: return std::unique_ptr<MemoryStore>();
     case store::StoreSpec::Kind::kSqlite: return OpenSqliteMemory(parsed.path, limits);

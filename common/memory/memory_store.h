@@ -47,11 +47,14 @@ class MemoryStore {
   virtual StatusOr<int64_t> Forget(const std::string& user_id) = 0;
 };
 
-// spec: none (null store) | sqlite:PATH | redis://HOST:PORT[/DB]; flag names
-// the option in errors. Redis keys are key_prefix + user id.
+// spec: none (null store) | sqlite:PATH | redis://[:PASSWORD@]HOST:PORT[/DB];
+// flag names the option in errors. Redis keys are key_prefix + user id.
+// redis_password (from a password file) is used when the spec has none;
+// neither appears in a message or a location().
 StatusOr<std::unique_ptr<MemoryStore>> OpenMemoryStore(std::string_view spec, MemoryLimits limits,
                                                        std::string_view flag = "--memory",
-                                                       std::string key_prefix = "grace:memory:");
+                                                       std::string key_prefix = "grace:memory:",
+                                                       std::string redis_password = {});
 
 // A new random record id (32 hex digits).
 std::string NewMemoryId();

@@ -14,7 +14,11 @@ namespace {
 class RedisMemory final : public MemoryStore {
  public:
   RedisMemory(const store::StoreSpec& spec, MemoryLimits limits, std::string prefix)
-      : redis_(spec.host, spec.port, spec.db, "preference memory"), limits_(limits), prefix_(std::move(prefix)) {}
+      : redis_(spec.host, spec.port, spec.db, "preference memory",
+               {.password = spec.password,
+                .password_hint = "redis://:PASSWORD@host:port in --memory, or --memory-password-file"}),
+        limits_(limits),
+        prefix_(std::move(prefix)) {}
 
   Status Ping() {
     auto reply = redis_.Command({"PING"});

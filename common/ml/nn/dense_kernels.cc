@@ -25,10 +25,28 @@ bool UseAvx2() {
 
 std::string_view Active() { return UseAvx2() ? "avx2-fma" : "portable"; }
 
+void DenseForwardPerColumn(const float* w, const float* b, const float* x, float* y, long out, long in, long n) {
+  // The inner loop runs over rows: each element's own operations stay in k
+  // order whether the compiler vectorises it or not (no reassociation, and
+  // this build has no FMA to contract into).
+  for (long j = 0; j < n; ++j) {
+    const float* xj = x + j * in;
+    float* yj = y + j * out;
+    for (long r = 0; r < out; ++r) yj[r] = 0.0f;
+    for (long k = 0; k < in; ++k) {
+      const float xk = xj[k];
+      const float* wk = w + k * out;
+      for (long r = 0; r < out; ++r) yj[r] += wk[r] * xk;
+    }
+    for (long r = 0; r < out; ++r) yj[r] += b[r];
+  }
+}
+
 #if !defined(GRACE_NN_HAVE_AVX2)
 // Never called (UseAvx2() is false); defined so the library links.
 namespace avx2 {
 void DenseForward(const float*, const float*, const float*, float*, long, long, long) { std::abort(); }
+void DenseForwardPerColumn(const float*, const float*, const float*, float*, long, long, long) { std::abort(); }
 void DenseBackward(const float*, const float*, const float*, float*, float*, float*, long, long, long) {
   std::abort();
 }

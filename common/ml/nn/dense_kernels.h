@@ -18,7 +18,19 @@ namespace grace::ml::nn::kernels {
 std::string_view Active();
 bool UseAvx2();
 
+// Position-independent forward products for inference: y (out x n) =
+// W x + b where every element y(r, j) is the same chain of operations,
+// acc = 0; acc = acc + W(r, k) x(k, j) for k = 0..in-1 in order; acc + b(r),
+// whatever n, j and the buffers' alignment. A scene's answer then does not
+// depend on its batch neighbours or its place in the batch (GEMM kernels
+// round a column differently by which panel it falls in). Training keeps
+// DenseForward (a GEMM: faster for its large batches; its rounding does not
+// reach a served answer).
+void DenseForwardPerColumn(const float* w, const float* b, const float* x, float* y, long out, long in, long n);
+
 namespace avx2 {
+// The same with fused multiply-adds (each step one rounding).
+void DenseForwardPerColumn(const float* w, const float* b, const float* x, float* y, long out, long in, long n);
 // y (out x n) = W (out x in) * x (in x n) + b (out).
 void DenseForward(const float* w, const float* b, const float* x, float* y, long out, long in, long n);
 // gw (out x in) = dy (out x n) * x^T; gb = rowsum(dy); dx (in x n) = W^T dy

@@ -160,34 +160,14 @@ GraceModel::Output GraceModel::Explain(const Eigen::MatrixXf& human_scores) cons
   return Run(1.0f, human_scores, nullptr);
 }
 
-namespace {
-
-// run_row(i) is the model on row i alone; its outputs are stacked.
-template <typename RunRow>
-GraceModel::Output RowByRow(Eigen::Index n, RunRow run_row) {
-  GraceModel::Output out;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const GraceModel::Output row = run_row(i);
-    if (row.scores.rows() != 1) return {};
-    if (i == 0) {
-      out.scores.resize(n, row.scores.cols());
-      out.explanations.resize(row.explanations.rows() == 1 ? n : 0, row.explanations.cols());
-    }
-    out.scores.row(i) = row.scores.row(0);
-    if (out.explanations.rows() == n) out.explanations.row(i) = row.explanations.row(0);
-  }
-  return out;
-}
-
-}  // namespace
-
 GraceModel::Output GraceModel::CorrectScenes(const Eigen::MatrixXf& llm_scores, const Eigen::MatrixXf& labels) const {
-  if (labels.rows() != llm_scores.rows()) return {};
-  return RowByRow(llm_scores.rows(), [&](Eigen::Index i) { return Correct(llm_scores.row(i), labels.row(i)); });
+  if (labels.rows() != llm_scores.rows() || llm_scores.rows() == 0) return {};
+  return Correct(llm_scores, labels);
 }
 
 GraceModel::Output GraceModel::ExplainScenes(const Eigen::MatrixXf& human_scores) const {
-  return RowByRow(human_scores.rows(), [&](Eigen::Index i) { return Explain(human_scores.row(i)); });
+  if (human_scores.rows() == 0) return {};
+  return Explain(human_scores);
 }
 
 }  // namespace grace::ml

@@ -56,13 +56,12 @@ class GraceModel {
   // Explanation generation, condition c1, E_noise = 0.5. Thread-safe.
   Output Explain(const Eigen::MatrixXf& human_scores) const;
 
-  // The same for serving, one scene per row: each row runs on its own, so a
-  // scene gets the same output whether it comes alone, in an AssessBatch or
-  // grouped from a stream (the batched products round a row by where it
-  // sits in the batch: the FMA kernels' remainder rows). Scores are clamped
-  // to 1..5 as above. Serving batches are small (only uncertain scenes with
-  // an explanation are corrected). Empty outputs when a column count is
-  // wrong or there are no rows.
+  // The same for serving, one scene per row, in one batch. Inference runs
+  // on position-independent products (Dense::Infer), so a scene gets the
+  // same bits whether it comes alone, in an AssessBatch or grouped from a
+  // stream (a GEMM would round a row by where it sits in the batch: the FMA
+  // kernels' remainder rows). Scores are clamped to 1..5 as above. Empty
+  // outputs when a column count is wrong or there are no rows.
   Output CorrectScenes(const Eigen::MatrixXf& llm_scores, const Eigen::MatrixXf& labels) const;
   Output ExplainScenes(const Eigen::MatrixXf& human_scores) const;
 

@@ -73,6 +73,17 @@ void Dense::Forward(const Matrix& x, Matrix& y) const {
   y.colwise() += bias;
 }
 
+void Dense::Infer(const Matrix& x, Matrix& y) const {
+  y.resize(weight.rows(), x.cols());
+  if (kernels::UseAvx2()) {
+    kernels::avx2::DenseForwardPerColumn(weight.data(), bias.data(), x.data(), y.data(), weight.rows(), weight.cols(),
+                                         x.cols());
+  } else {
+    kernels::DenseForwardPerColumn(weight.data(), bias.data(), x.data(), y.data(), weight.rows(), weight.cols(),
+                                   x.cols());
+  }
+}
+
 void Dense::Backward(const Matrix& x, const Matrix& dy, Matrix* dx) {
   if (kernels::UseAvx2()) {
     if (dx != nullptr) dx->resize(weight.cols(), dy.cols());
@@ -134,7 +145,7 @@ void Sequential::Infer(const Matrix& x, Matrix& y) const {
   const Matrix* in = &x;
   for (size_t i = 0; i < layers_.size(); ++i) {
     Matrix& out = (i + 1 == layers_.size()) ? y : buffers[i % 2];
-    layers_[i].Forward(*in, out);
+    layers_[i].Infer(*in, out);
     ApplyActivation(activations_[i], out);
     in = &out;
   }

@@ -53,6 +53,9 @@ class Dense {
   int out() const { return static_cast<int>(weight.rows()); }
   // y = W x + b (y resized as needed).
   void Forward(const Matrix& x, Matrix& y) const;
+  // The same product, position-independent (kernels::DenseForwardPerColumn):
+  // column j of y depends only on column j of x, bit for bit.
+  void Infer(const Matrix& x, Matrix& y) const;
   // Accumulates nothing: overwrites grad_weight/grad_bias from this batch.
   // dx (if not null) receives W^T dy.
   void Backward(const Matrix& x, const Matrix& dy, Matrix* dx);

@@ -151,6 +151,40 @@ TEST(MemoryStore, RedisServer) {
   ExerciseStore(**store);
 }
 
+// The Redis tier takes a password (in the spec or from a password file, as
+// the LLM cache does); a wrong or missing one is FAILED_PRECONDITION that
+// says where the password comes from and never shows it.
+TEST(MemoryStore, RedisServerWithPassword) {
+  const std::string redis = testing::FindRedisServer();
+  if (redis.empty()) GTEST_SKIP() << "redis-server is not installed (apt-get install redis-server)";
+  const int port = testing::FreePort();
+  const std::string log =
+      (std::filesystem::temp_directory_path() / ("grace_memory_redis_pw_" + std::to_string(::getpid()) + ".log")).string();
+  testing::ChildProcess server({redis, "--port", std::to_string(port), "--bind", "127.0.0.1", "--save", "",
+                                "--appendonly", "no", "--requirepass", "memory-s3cret"},
+                               log);
+  // Ready when it accepts the password (PING without it is refused).
+  const std::string at = "127.0.0.1:" + std::to_string(port);
+  auto in_spec = OpenMemoryStore("redis://:memory-s3cret@" + at, TestLimits());
+  for (int i = 0; i < 200 && !in_spec.ok(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    in_spec = OpenMemoryStore("redis://:memory-s3cret@" + at, TestLimits());
+  }
+  ASSERT_TRUE(in_spec.ok()) << in_spec.status().ToString() << server.Log();
+  EXPECT_EQ((*in_spec)->location().find("s3cret"), std::string::npos) << (*in_spec)->location();
+  ExerciseStore(**in_spec);
+  auto from_file = OpenMemoryStore("redis://" + at, TestLimits(), "--memory", "grace:memory2:", "memory-s3cret");
+  ASSERT_TRUE(from_file.ok()) << from_file.status().ToString();
+  auto missing = OpenMemoryStore("redis://" + at, TestLimits());
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(missing.status().message().find("--memory-password-file"), std::string::npos) << missing.status().message();
+  auto wrong = OpenMemoryStore("redis://:not-it@" + at, TestLimits());
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_EQ(wrong.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(wrong.status().message().find("not-it"), std::string::npos) << wrong.status().message();
+}
+
 TEST(MemoryStore, Errors) {
   EXPECT_EQ(OpenMemoryStore("none", {}).value(), nullptr);
   auto bad = OpenMemoryStore("postgres://x", {});

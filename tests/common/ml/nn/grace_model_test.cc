@@ -179,6 +179,32 @@ TEST_F(GraceToyTest, ArtifactRoundTripGivesIdenticalOutputs) {
   EXPECT_TRUE((a.scores.array() >= 1.0f).all() && (a.scores.array() <= 5.0f).all());
 }
 
+// Serving batches again (issue 14, point 4): a scene's outputs are the same
+// bits alone and at every position of batches of every size, because
+// inference runs on the position-independent products (Dense::Infer).
+TEST_F(GraceToyTest, BatchedScenesGetTheBitsTheyGetAlone) {
+  const Toy t = MakeToy(37, 11);
+  std::vector<GraceModel::Output> alone, explained;
+  for (Eigen::Index i = 0; i < t.llm.rows(); ++i) {
+    alone.push_back(grace_->CorrectScenes(t.llm.row(i), t.labels.row(i)));
+    explained.push_back(grace_->ExplainScenes(t.human.row(i)));
+  }
+  for (Eigen::Index n : {2, 3, 5, 8, 9, 17, 37}) {
+    for (Eigen::Index start = 0; start + n <= t.llm.rows(); start += n) {
+      const auto batch = grace_->CorrectScenes(t.llm.middleRows(start, n), t.labels.middleRows(start, n));
+      const auto expl = grace_->ExplainScenes(t.human.middleRows(start, n));
+      ASSERT_EQ(batch.scores.rows(), n);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const auto& a = alone[static_cast<size_t>(start + i)];
+        EXPECT_TRUE((batch.scores.row(i).array() == a.scores.row(0).array()).all()) << "n " << n << " row " << i;
+        EXPECT_TRUE((batch.explanations.row(i).array() == a.explanations.row(0).array()).all()) << "n " << n;
+        EXPECT_TRUE((expl.explanations.row(i).array() == explained[static_cast<size_t>(start + i)].explanations.row(0).array()).all())
+            << "explain n " << n << " row " << i;
+      }
+    }
+  }
+}
+
 TEST_F(GraceToyTest, WrongColumnCountGivesEmptyOutput) {
   const auto out = grace_->Correct(Matrix::Constant(2, 9, 3.0f), Matrix::Constant(2, 7, 0.5f));
   EXPECT_EQ(out.scores.size(), 0);

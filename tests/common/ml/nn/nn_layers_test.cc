@@ -462,5 +462,38 @@ TEST(ShuffleTest, SeededPermutation) {
   EXPECT_NE(a, sorted);
 }
 
+// Dense::Infer is position-independent: column j of the output depends on
+// column j of the input only, bit for bit, whatever the batch size and the
+// column's place (issue 14, point 4); and it is the same product as
+// Forward up to float rounding.
+TEST(DenseInfer, ColumnsDoNotDependOnTheirNeighbours) {
+  Rng rng(21);
+  for (auto [in, out] : {std::pair{129, 256}, {256, 64}, {64, 9}, {33, 7}, {5, 3}}) {
+    Dense d(in, out);
+    d.InitTorchDefault(rng);
+    const Matrix x = RandomMatrix(in, 23, rng);
+    std::vector<Matrix> alone;
+    for (int j = 0; j < x.cols(); ++j) {
+      Matrix y;
+      d.Infer(x.col(j), y);
+      alone.push_back(y);
+    }
+    for (int n : {2, 3, 7, 23}) {
+      for (int start = 0; start + n <= x.cols(); start += n) {
+        Matrix y;
+        d.Infer(x.middleCols(start, n), y);
+        for (int j = 0; j < n; ++j) {
+          EXPECT_TRUE((y.col(j).array() == alone[start + j].col(0).array()).all())
+              << in << "x" << out << " n " << n << " col " << j;
+        }
+      }
+    }
+    Matrix f, g;
+    d.Forward(x, f);
+    d.Infer(x, g);
+    EXPECT_LT((f - g).cwiseAbs().maxCoeff(), 1e-4f) << in << "x" << out;
+  }
+}
+
 }  // namespace
 }  // namespace grace::ml::nn
