@@ -74,6 +74,8 @@ class ChunkedRun : public std::enable_shared_from_this<ChunkedRun> {
 Assessor::Assessor(Backends* backends, AssessOptions options, prometheus::Registry* registry,
                    Interaction* interaction)
     : backends_(backends), options_(options), interaction_(interaction) {
+  ask_rate_ = std::make_unique<AskRate>(options_.ask_rate, backends_, registry);
+  ask_rate_->Refresh();  // with --ask-rate: learn the gate model's threshold before the first scenes
   if (registry != nullptr) {
     auto& family = prometheus::BuildCounter()
                        .Name("grace_route_total")

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include <grpcpp/grpcpp.h>
@@ -16,6 +17,7 @@
 #include <prometheus/registry.h>
 
 #include "grace/v1/orchestrator.pb.h"
+#include "services/orchestrator/ask_rate.h"
 #include "services/orchestrator/assess_item.h"
 #include "services/orchestrator/backend_call.h"
 #include "services/orchestrator/backends.h"
@@ -36,6 +38,9 @@ struct AssessOptions {
   // Requests in one AssessBatch (more is INVALID_ARGUMENT).
   int max_batch_items = 10000;
   ItemLimits item_limits;
+  // --ask-rate: about this share of scenes asks (ask_rate.h); negative: the
+  // gate's label decides (the paper's rule).
+  double ask_rate = -1;
 };
 
 class Interaction;
@@ -50,6 +55,8 @@ class Assessor {
   const AssessOptions& options() const { return options_; }
   Backends& backends() { return *backends_; }
   Interaction* interaction() { return interaction_; }
+  // Never null; enabled() with --ask-rate.
+  AskRate& ask_rate() { return *ask_rate_; }
 
   // The client's deadline, or now + backend_timeout when it set none.
   Deadline DeadlineFor(const grpc::CallbackServerContext& context) const {
@@ -69,6 +76,7 @@ class Assessor {
   Backends* backends_;
   AssessOptions options_;
   Interaction* interaction_;
+  std::unique_ptr<AskRate> ask_rate_;
   std::array<prometheus::Counter*, 4> routes_{};
 };
 

@@ -84,6 +84,9 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
                                     " (gate) and " + std::to_string(scored.results_size()) + " (llm) results for " +
                                     std::to_string(n) + " scenes"));
     }
+    // --ask-rate: the threshold for this gate model, when known.
+    AskRate& ask_rate = assessor_->ask_rate();
+    const std::optional<double> ask_threshold = ask_rate.Threshold(classified.model_id());
     for (int i = 0; i < n; ++i) {
       AssessItem* item = valid_[i];
       api::ReadAnsweredScores(scored.results(i).scores(), &item->llm_scores);
@@ -111,7 +114,13 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
       api::SlotScoresToProto(item->llm_scores, item->actions, r->mutable_llm_scores());
       const auto& features = classified.results(i).scaled_features();
       item->gate_features.assign(features.begin(), features.end());
-      if (label == grace::v1::CERTAINTY_CERTAIN) {
+      bool certain = label == grace::v1::CERTAINTY_CERTAIN;
+      if (ask_threshold) {
+        certain = !(gated.p_uncertain() >= *ask_threshold);
+      } else if (ask_rate.enabled()) {
+        ask_rate.CountFallback();
+      }
+      if (certain) {
         r->set_route(grace::v1::ROUTE_CERTAIN);
         *r->mutable_final_scores() = r->llm_scores();
       } else if (!item->has_explanation() && !(interaction_ && interaction_->Recall(item))) {

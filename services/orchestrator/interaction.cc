@@ -1,5 +1,7 @@
 #include "services/orchestrator/interaction.h"
 
+#include "common/store/store_spec.h"
+
 #include <chrono>
 #include <set>
 
@@ -52,7 +54,13 @@ StatusOr<std::unique_ptr<Interaction>> Interaction::Create(Backends* backends, I
   if (options.max_user_id_bytes < 1) {
     return InvalidArgument("--max-user-id-bytes " + std::to_string(options.max_user_id_bytes) + " must be >= 1");
   }
-  GRACE_ASSIGN_OR_RETURN(auto store, memory::OpenMemoryStore(options.memory, options.limits, "--memory"));
+  std::string password;
+  if (!options.memory_password_file.empty()) {
+    GRACE_ASSIGN_OR_RETURN(password,
+                           store::ReadPasswordFile(options.memory_password_file, "--memory-password-file"));
+  }
+  GRACE_ASSIGN_OR_RETURN(auto store, memory::OpenMemoryStore(options.memory, options.limits, "--memory",
+                                                             "grace:memory:", std::move(password)));
   return std::unique_ptr<Interaction>(new Interaction(backends, std::move(options), std::move(store), registry));
 }
 

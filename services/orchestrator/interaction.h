@@ -30,8 +30,10 @@ struct InteractionOptions {
   bool questions = true;
   // Questions returned per scene, best first (1..7).
   int max_questions = 7;
-  // none | sqlite:PATH | redis://HOST:PORT[/DB]
+  // none | sqlite:PATH | redis://[:PASSWORD@]HOST:PORT[/DB]
   std::string memory = "none";
+  // A file whose first line is the Redis password, for a spec without one.
+  std::string memory_password_file;
   memory::MemoryLimits limits;
   memory::RecallOptions recall;
   // Longest AssessRequest.user_id accepted.

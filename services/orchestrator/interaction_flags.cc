@@ -20,10 +20,13 @@ void AddInteractionFlags(CLI::App& app, InteractionOptions& o) {
       ->check(CLI::Range(1, 7))
       ->capture_default_str();
   app.add_option("--memory", o.memory,
-                 "Preference memory: none | sqlite:PATH (embedded, survives restarts) | redis://HOST:PORT[/DB] "
-                 "(shared by several orchestrators)")
+                 "Preference memory: none | sqlite:PATH (embedded, survives restarts) | "
+                 "redis://[:PASSWORD@]HOST:PORT[/DB] (shared by several orchestrators)")
       ->envname("GRACE_MEMORY")
       ->capture_default_str();
+  app.add_option("--memory-password-file", o.memory_password_file,
+                 "File whose first line is the memory's Redis password (when --memory has none; never logged)")
+      ->envname("GRACE_MEMORY_PASSWORD_FILE");
   app.add_option_function<double>(
          "--memory-ttl-days", [&o](double d) { o.limits.ttl_ms = static_cast<int64_t>(std::llround(d * kDayMs)); },
          "Memories older than this are neither used nor listed (0 = forever) [365]")

@@ -60,6 +60,11 @@ int main(int argc, char** argv) {
       ->envname("GRACE_MAX_EXPLANATION_CHARS")
       ->check(CLI::Range(1, 1 << 20))
       ->capture_default_str();
+  app.add_option("--ask-rate", assess.ask_rate,
+                 "Share of scenes (0..1) that ask a person: the p_uncertain threshold is the gate artifact's "
+                 "out-of-fold quantile reached by that share (unset: the gate's label, the paper's rule)")
+      ->envname("GRACE_ASK_RATE")
+      ->check(CLI::Range(0.0, 1.0));
   grace::services::orchestrator::InteractionOptions interaction_options;
   grace::services::orchestrator::AddInteractionFlags(app, interaction_options);
   CLI11_PARSE(app, argc, argv);

@@ -16,7 +16,9 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <iostream>
 #include <set>
+#include <thread>
 #include <unordered_set>
 
 #include "common/core/schema.h"
@@ -104,11 +106,13 @@ StatusOr<RealFixture> RealFixtureFor(const Fixture& twin) {
 }
 
 StatusOr<std::unique_ptr<client::Stack>> Start(const RealFixture& r, const std::string& autoencoder_model,
-                                               const std::string& name, std::vector<std::string> llm_args) {
+                                               const std::string& name, std::vector<std::string> llm_args,
+                                               std::vector<std::string> orchestrator_args = {}) {
   Fixture f = r.twin;
   f.gate_model = r.gate_model;
   f.autoencoder_model = autoencoder_model;
   StackSpec spec;
+  spec.orchestrator_args = std::move(orchestrator_args);
   spec.llm_args = std::move(llm_args);
   spec.llm_args.insert(spec.llm_args.end(), {"--cache-l2", "none"});
   return StartStack(f, TestDir(name), spec);
@@ -199,6 +203,47 @@ TEST(MannersDbRoutes, TheAutoencoderIsTrainedForTheEightMannersDbSlots) {
   EXPECT_EQ(refused.code(), StatusCode::kFailedPrecondition) << refused.ToString();
   EXPECT_NE(refused.message().find("MANNERS-DB+ (9 actions)"), std::string::npos) << refused.message();
   EXPECT_NE(refused.message().find("MANNERS-DB (8 actions)"), std::string::npos) << refused.message();
+}
+
+// --ask-rate R sets the p_uncertain threshold from the gate artifact's
+// out-of-fold distribution (the artifact is trained on all 750 real scenes).
+// On the 100 real test scenes the share that asks is within 0.10 of R: the
+// binomial std of a share of 100 scenes is 0.04 (R 0.2) and 0.05 (R 0.6),
+// so 0.10 is about two of them, and the test scenes' probabilities are
+// in-sample for the served model while the threshold comes from
+// out-of-fold ones (measured shares are in the README).
+TEST(MannersDbRoutes, AskRateSetsTheShareOfRealTestScenesThatAsk) {
+  GRACE_REQUIRE_REAL_DATA();
+  GRACE_REQUIRE_STACK(f);
+  auto r = RealFixtureFor(f);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const std::vector<AssessRequest> scenes = RealTestScenes();
+  ASSERT_EQ(scenes.size(), 100u);
+  for (double rate : {0.2, 0.6}) {
+    SCOPED_TRACE("--ask-rate " + std::to_string(rate));
+    auto stack = Start(*r, r->autoencoder_model, "mannersdb-ask-rate-" + std::to_string(static_cast<int>(rate * 10)),
+                       ReplayArgs(), {"--ask-rate", std::to_string(rate)});
+    ASSERT_TRUE(stack.ok()) << stack.status().ToString();
+    auto stub = OrchestratorStub((*stack)->orchestrator().address());
+    // The orchestrator learns the gate model's threshold from GetModelInfo
+    // (asynchronously, at start and on the first scenes of a new model).
+    std::string metrics;
+    for (int i = 0; i < 100 && metrics.find("grace_ask_threshold{") == std::string::npos; ++i) {
+      AssessAll(*stub, {scenes.front()});
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      metrics = Metrics((*stack)->orchestrator());
+    }
+    ASSERT_NE(metrics.find("grace_ask_threshold{"), std::string::npos) << "the threshold was never learned";
+    const std::vector<AssessResponse> answers = AssessAll(*stub, scenes);
+    ASSERT_EQ(answers.size(), scenes.size());
+    int asking = 0;
+    for (const auto& a : answers) {
+      ASSERT_FALSE(a.has_error() && a.error().code() != 0) << a.scene_id() << ": " << a.error().message();
+      asking += a.route() == grace::v1::ROUTE_UNCERTAIN_NEEDS_EXPLANATION ? 1 : 0;
+    }
+    std::cout << "--ask-rate " << rate << ": " << asking << " of 100 real test scenes ask\n";
+    EXPECT_NEAR(asking / 100.0, rate, 0.10);
+  }
 }
 
 TEST(MannersDbRoutes, RealSceneWithFreeTextExplanationIsCorrected) {
