@@ -63,13 +63,20 @@ def main():
 
     b = r["ask_budget"]
     fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
-    ax.plot([100 * c["ask_rate"] for c in b["curve"]], [c["rmse"] for c in b["curve"]], "o-")
+    rates = [100 * c["ask_rate"] for c in b["curve"]]
+    ax.plot(rates, [c["rmse"] for c in b["curve"]], "o-", label="RMSE")
     ax.axvline(100 * b["paper_ask_rate"], color="r", ls="--",
                label="paper's threshold (p >= %.2f)" % b["paper_threshold"])
     ax.set_xlabel("scenes that ask (%)")
     ax.set_ylabel("RMSE of final scores")
     ax.set_title("Ask budget: " + tag, fontsize=9)
-    ax.legend(fontsize=8)
+    # PCC on the right axis: the same curve seen as agreement.
+    ax2 = ax.twinx()
+    ax2.plot(rates, [c["pcc"] for c in b["curve"]], "s:", color="g", label="PCC")
+    ax2.set_ylabel("PCC (dotted)", fontsize=8)
+    lines = ax.get_legend_handles_labels()
+    lines2 = ax2.get_legend_handles_labels()
+    ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], fontsize=8)
     fig.tight_layout()
     written.append(os.path.join(out, "interactive_ask_budget.png"))
     fig.savefig(written[-1])

@@ -34,7 +34,7 @@ struct BenchArgs {
   double duration_s = 5, warmup_s = 1;
   int concurrency = 16, runs = 3, batch_size = 100, stream_window = 16, connections = 2, deadline_ms = 2000,
       scenes = 200;
-  bool json = false, stack = false;
+  bool json = false, stack = false, explained = false;
   client::StackFlags stack_args;
   client::ClientSecurity security;
 };
@@ -65,14 +65,29 @@ StatusOr<std::vector<grace::v1::AssessRequest>> BenchPool(const BenchArgs& a, co
   if (!file.ok()) return file.status().WithContext("bench scenes (--in)");
   auto pool = std::move(file->requests);
   // Scenes only: the route mix of the data, without explanation labelling.
-  for (auto& r : pool) r.clear_explanation();
+  // --explained: every scene carries labels (the data's own when it has
+  // them, else a fixed pair), so uncertain scenes take the corrected route
+  // and no free text goes to the LLM labeller.
+  for (auto& r : pool) {
+    const bool labelled = r.has_explanation() && r.explanation().labels_size() > 0;
+    if (!a.explained || !labelled) r.clear_explanation();
+    if (a.explained && !labelled) {
+      for (auto [category, pole] : {std::pair{grace::v1::EXPLANATION_CATEGORY_ROBOT_PROXIMITY, grace::v1::POLE_NEGATIVE},
+                                    std::pair{grace::v1::EXPLANATION_CATEGORY_CROWD, grace::v1::POLE_NEGATIVE}}) {
+        auto* l = r.mutable_explanation()->add_labels();
+        l->set_category(category);
+        l->set_pole(pole);
+      }
+    }
+  }
   if (a.scenes > 0 && static_cast<int>(pool.size()) > a.scenes) pool.resize(static_cast<size_t>(a.scenes));
   return pool;
 }
 
-// One pass over the pool so every LLM answer is cached before measuring.
+// One pass over the pool so every LLM answer is cached before measuring;
+// counts the pool's routes into `routes` (route name -> scenes).
 Status WarmCache(const std::string& target, const rpc::ChannelSecurityOptions& security,
-                 const std::vector<grace::v1::AssessRequest>& pool) {
+                 const std::vector<grace::v1::AssessRequest>& pool, json* routes) {
   GRACE_ASSIGN_OR_RETURN(auto channel, rpc::MakeChannel(target, "grace.v1.OrchestratorService", security));
   auto stub = grace::v1::OrchestratorService::NewStub(channel);
   for (size_t i = 0; i < pool.size(); i += 50) {
@@ -85,6 +100,8 @@ Status WarmCache(const std::string& target, const rpc::ChannelSecurityOptions& s
     if (!st.ok()) return rpc::FromGrpc(st, "warming the cache");
     for (const auto& r : resp.responses()) {
       GRACE_RETURN_IF_ERROR(api::StatusFromProto(r.error()).WithContext("warming the cache: scene " + r.scene_id()));
+      const std::string route = grace::v1::Route_Name(r.route());
+      (*routes)[route] = routes->value(route, 0) + 1;
     }
   }
   return Status::Ok();
@@ -116,7 +133,11 @@ Status RunBenchCommand(const BenchArgs& a) {
   }
   GRACE_ASSIGN_OR_RETURN(const auto pool, BenchPool(a, stack ? &data : nullptr));
   std::cerr << "warming the LLM cache with " << pool.size() << " scenes\n";
-  GRACE_RETURN_IF_ERROR(WarmCache(target, security, pool));
+  json routes = json::object();
+  GRACE_RETURN_IF_ERROR(WarmCache(target, security, pool, &routes));
+  report["pool_routes"] = routes;
+  report["explained"] = a.explained;
+  std::cerr << "routes of the pool's scenes: " << routes.dump() << "\n";
   std::vector<std::string> modes;
   if (a.mode == "all") {
     modes = {"unary", "batch", "stream"};
@@ -194,6 +215,9 @@ void RegisterBench(CLI::App& root) {
   cmd->add_option("--in", a->in, "Scenes to send (default: the stack's data, or real MANNERS-DB)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--scenes", a->scenes, "Distinct scenes in the pool (0 = all in the file)")->capture_default_str();
+  cmd->add_flag("--explained", a->explained,
+                "Every scene carries an explanation (labels): uncertain scenes take the corrected route "
+                "(with --orchestrator-arg=--ask-rate=1, every scene does)");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->add_option("--json-out", a->json_out, "Also write the JSON report here");
   cmd->add_flag("--stack", a->stack,

@@ -25,6 +25,8 @@ void AddStackFlags(CLI::App* cmd, StackFlags& a) {
   cmd->add_option("--replay", a.replay, "Result file for the replay backend (default: manners_db_t5_results.csv)");
   cmd->add_option("--cache-l2", a.cache_l2, "grace-llm L2 cache: none, sqlite:PATH or redis://HOST:PORT");
   cmd->add_option("--llm-arg", a.llm_args, "Extra flag for grace-llm; repeat (e.g. --llm-arg=--cache-l1-entries=200000)");
+  cmd->add_option("--orchestrator-arg", a.orchestrator_args,
+                  "Extra flag for grace-orchestrator; repeat (e.g. --orchestrator-arg=--ask-rate=1)");
   cmd->add_option("--replicas", a.replicas, "Replicas of gate, llm and autoencoder each")->check(CLI::Range(1, 8));
   cmd->add_flag("--train-cv", a.train_cv, "Run the gate's nested CV when training (slower; fills cv_metrics)");
   cmd->add_flag("--fixed-ports", a.fixed_ports, "Default ports 7100-7103 / 9100-9103 instead of free ones");
@@ -79,6 +81,7 @@ StatusOr<std::unique_ptr<Stack>> BringUp(const StackFlags& a, DataChoice* data_o
   }
   if (!a.cache_l2.empty()) o.llm_args.insert(o.llm_args.end(), {"--cache-l2", a.cache_l2});
   o.llm_args.insert(o.llm_args.end(), a.llm_args.begin(), a.llm_args.end());
+  o.orchestrator_args.insert(o.orchestrator_args.end(), a.orchestrator_args.begin(), a.orchestrator_args.end());
   o.gate_replicas = o.llm_replicas = o.autoencoder_replicas = a.replicas;
   o.fixed_ports = a.fixed_ports;
   o.detach = a.detach;
