@@ -102,13 +102,15 @@ TEST_F(GateServiceTest, ClassifyAgreesWithTheArtifact) {
     for (int c = 0; c < core::kSceneFeatureCount; ++c) x(i, c) = s.features(c);
   }
   const auto p = (*model)->PredictUncertainProbability(x);
+  // p_uncertain is calibrated; the label is the family's rule on the raw
+  // probability (GatePredictor::PredictUncertain), which calibration does not move.
+  const auto uncertain = (*model)->PredictUncertain(x);
   std::set<int> labels;
   for (int i = 0; i < 13; ++i) {
     const auto& r = resp.results(i);
     EXPECT_EQ(r.scene_id(), i < 12 ? req.scenes(i).scene_id() : "named");
     EXPECT_DOUBLE_EQ(r.p_uncertain(), p[i]);
-    EXPECT_EQ(r.label(), p[i] >= (*model)->threshold() ? grace::v1::CERTAINTY_UNCERTAIN
-                                                       : grace::v1::CERTAINTY_CERTAIN);
+    EXPECT_EQ(r.label(), uncertain[i] ? grace::v1::CERTAINTY_UNCERTAIN : grace::v1::CERTAINTY_CERTAIN);
     labels.insert(r.label());
   }
   EXPECT_EQ(labels.size(), 2u) << "the tiny gate should tell crowded close scenes from empty ones";
