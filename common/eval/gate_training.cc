@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include "common/eval/calibration_eval.h"
+#include "common/eval/classification_metrics.h"
 #include "common/eval/gate_search.h"
 #include "common/eval/weak_labels.h"
 #include "common/ml/gate/gate_artifact.h"
@@ -44,7 +46,10 @@ std::vector<std::string> Notes(const GateSpec& spec) {
       "Hyper-parameters: randomized search over stratified inner folds scored by balanced accuracy, then refit "
       "on all scenes (the paper does not give its distributions; ours are under search.distributions).",
       "threshold: P(uncertain) >= threshold means uncertain; it equals the family's own decision rule where the "
-      "family has one (SVM: Platt curve at decision value 0), else 0.5."};
+      "family has one (SVM: Platt curve at decision value 0), else 0.5. It applies to the family's raw "
+      "probability, so the label is the paper's rule whatever the calibration.",
+      "calibration: the served P(uncertain) is the calibrated one (method and parameters under calibration, "
+      "fitted on out-of-fold raw probabilities); calibration.oof_p_uncertain_quantiles set --ask-rate thresholds."};
   switch (spec.family) {
     case GateFamily::kLr:
       notes.push_back("LR: liblinear L2R_LR, balanced class weights, intercept as a regularised bias feature.");
@@ -87,6 +92,49 @@ nlohmann::json CvMetricsJson(const NestedCvResult& cv) {
 
 }  // namespace
 
+// Which calibration, measured by `grace eval gate` (cross-fitted on the
+// outer folds' out-of-fold predictions; Brier / ECE with 10 bins; raw,
+// Platt, isotonic):
+//   real MANNERS-DB (5x5, Table I's candidates)
+//     LR        0.2312 0.2185 0.2185 / 0.1107 0.0251 0.0554
+//     RF        0.2286 0.2193 0.2225 / 0.0966 0.0331 0.0423
+//     SVM       0.2205 0.2209 0.2222 / 0.0199 0.0274 0.0256
+//     SVM (B)   0.2188 0.2180 0.2192 / 0.0533 0.0316 0.0340
+//     GB        0.2293 0.2277 0.2311 / 0.0616 0.0410 0.0376
+//     GB (Ov)   0.2360 0.2342 0.2372 / 0.1077 0.0543 0.0643
+//     KNN       0.2296 0.2335 0.2263 / 0.0676 0.0481 0.0310
+//     KNN (Ov)  0.2472 0.2370 0.2295 / 0.1336 0.0108 0.0404
+//     MLP       0.2392 0.2251 0.2276 / 0.1116 0.0412 0.0441
+//     MLP (Ov)  0.2334 0.2221 0.2253 / 0.1031 0.0366 0.0429
+//   SYNTHETIC twin v3 (5x3, 3 candidates)
+//     LR        0.2427 0.2305 0.2305 / 0.1114 0.0205 0.0139
+//     SVM       0.2278 0.2282 0.2291 / 0.0109 0.0139 0.0156
+//     RF        0.2383 0.2275 0.2280 / 0.1071 0.0194 0.0184
+// Platt has the lowest Brier on 7 of 10 real rows and the lowest ECE on 6;
+// isotonic wins 3 ECE rows and overfits more with 600 training scenes; the
+// SVM's own libsvm Platt probabilities are already calibrated (Platt on top
+// costs 0.0004 Brier there). Platt is the default (TrainGateOptions), also
+// because it is strictly monotone (no ties for --ask-rate thresholds).
+StatusOr<nlohmann::json> CalibrationJson(ml::CalibrationMethod method, std::span<const double> oof_raw,
+                                         std::span<const int> y, int folds, uint64_t seed) {
+  GRACE_ASSIGN_OR_RETURN(std::vector<CalibrationRow> rows, CompareCalibrations(oof_raw, y, folds, seed));
+  GRACE_ASSIGN_OR_RETURN(ml::Calibrator calibrator, ml::FitCalibrator(method, oof_raw, y));
+  std::vector<double> calibrated(oof_raw.size());
+  for (size_t i = 0; i < oof_raw.size(); ++i) calibrated[i] = calibrator.Apply(oof_raw[i]);
+  std::vector<double> quantiles;
+  for (int q = 0; q <= 100; ++q) quantiles.push_back(ml::Quantile(calibrated, q / 100.0));
+  nlohmann::json j = calibrator.ToJson();
+  j["fitted_on"] = "raw P(uncertain) of every scene from models fitted on the other folds (" + std::to_string(folds) +
+                   " stratified folds, the artifact's hyper-parameters)";
+  j["scenes"] = oof_raw.size();
+  j["comparison"] = CalibrationRowsJson(rows);
+  j["comparison_method"] = "each method fitted on 4/5 of the out-of-fold predictions, scored on the rest; ECE 10 bins";
+  j["oof_brier"] = BrierScore(calibrated, y);
+  j["oof_ece"] = ExpectedCalibrationError(calibrated, y);
+  j["oof_p_uncertain_quantiles"] = quantiles;
+  return j;
+}
+
 Eigen::MatrixXd SceneFeatureMatrix(const data::Dataset& dataset) {
   return ml::ModelFeatureMatrix(dataset.scenes, dataset.kind);
 }
@@ -127,6 +175,13 @@ StatusOr<nlohmann::json> TrainGateArtifact(const data::Dataset& dataset, const G
   StatusOr<SearchResult> search = RandomSearch(spec, x, y, all, options.seed + 999, cv);
   if (!search.ok()) return search.status().WithContext("hyper-parameter search");
   const HyperParams& best = search->candidates[search->best];
+
+  StatusOr<std::vector<double>> oof = OutOfFoldProbabilities(spec, best, x, y, options.calibration_folds,
+                                                             options.seed + 31, cv.threads);
+  if (!oof.ok()) return oof.status().WithContext("out-of-fold probabilities for calibration");
+  StatusOr<nlohmann::json> calibration =
+      CalibrationJson(options.calibration, *oof, y, options.calibration_folds, options.seed + 37);
+  if (!calibration.ok()) return calibration.status().WithContext("calibration");
 
   FitOptions fit;
   fit.seed = options.seed;
@@ -176,6 +231,7 @@ StatusOr<nlohmann::json> TrainGateArtifact(const data::Dataset& dataset, const G
                         {"distributions", SearchSpaceDescription(spec.family)},
                         {"best_inner_balanced_accuracy", search->mean_scores[search->best]}};
   artifact["threshold"] = model->threshold();
+  artifact["calibration"] = std::move(*calibration);
   artifact["notes"] = Notes(spec);
   artifact["model"] = model->ToJson();
   return artifact;
