@@ -27,6 +27,13 @@ add_compile_options(-Wall -Wextra)
 if((GRACE_SANITIZE AND GRACE_TSAN) OR (GRACE_FUZZ AND GRACE_TSAN))
   message(FATAL_ERROR "GRACE_TSAN cannot be combined with GRACE_SANITIZE or GRACE_FUZZ (one sanitizer runtime per binary)")
 endif()
+# Sanitizer builds: -O1 and line tables only (-g1). Their cold build and their
+# test run both count against CI's 60 minutes; -O1 keeps the stacks exact
+# (little inlining) and -g1 is all a sanitizer report needs (file:line), at a
+# fraction of -O2 -g's compile time and object size.
+if(GRACE_SANITIZE OR GRACE_TSAN)
+  set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O1 -g1 -DNDEBUG")
+endif()
 if(GRACE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)

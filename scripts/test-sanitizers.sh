@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
-# The sanitizer suites (README "Proof of robustness"). Not yet called by
-# .ci/run: it goes there (after scripts/test.sh) once a full run of both
-# suites has been seen green.
+# The sanitizer suites (README "Proof of robustness"), run by .ci/run after
+# scripts/test.sh.
 #   bash scripts/test-sanitizers.sh [asan|tsan|all]     (default all)
 # asan: AddressSanitizer + UBSan build in build-asan (GRACE_ASAN_BUILD_DIR),
 #       the whole ctest suite minus the exclusions below.
@@ -19,6 +18,16 @@ repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 what=${1:-all}
 case "$what" in asan|tsan|all) ;; *) echo "usage: $0 [asan|tsan|all]" >&2; exit 2 ;; esac
 supp=$repo/tests/sanitizer
+
+# Fails unless the canary test is registered in this build: a suite whose
+# canary silently stopped being built would no longer prove anything.
+check_canary_registered() {
+  local build=$1 name=$2 test=$3
+  if ! (cd "$build" && ctest -N -R "^$test\$" | grep -q "Total Tests: 1"); then
+    echo "$name: the canary test $test is not in $build" >&2
+    return 1
+  fi
+}
 
 # Fails when a report file exists; prints the reports.
 check_logs() {
@@ -59,6 +68,7 @@ run_asan() {
     ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -LE containers -E "$exclude"
   ) || rc=1
   echo "asan: tests took $((SECONDS - t1)) s"
+  check_canary_registered "$build" asan sanitizer_canary_asan || rc=1
   check_logs "$logs" asan || rc=1
   return $rc
 }
@@ -67,11 +77,15 @@ run_asan() {
 # each GoogleTest test with its binary's name).
 tsan_tests=(
   llm_openai_backend_test llm_cache_test llm_labeller_test llm_prompt_key_memo_test llm_worker_pool_test
+  llm_redis_cache_test llm_rate_limiter_test
   rpc_test rpc_transport_security_test
   gate_service_test llm_service_test llm_process_test autoencoder_service_test
   orchestrator_service_test
   integration_routes_test integration_resilience_test integration_mannersdb_routes_test
+  integration_limits_test integration_interactive_test
 )
+# Not here: integration_soak_test (its criterion is resident memory, and
+# TSan's shadow memory grows with what the process touches).
 
 run_tsan() {
   local build=${GRACE_TSAN_BUILD_DIR:-$repo/build-tsan}
@@ -97,6 +111,7 @@ run_tsan() {
     ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -L "$labels" ${GRACE_TSAN_CTEST_ARGS:-}
   ) || rc=1
   echo "tsan: tests took $((SECONDS - t1)) s"
+  check_canary_registered "$build" tsan sanitizer_canary_tsan || rc=1
   check_logs "$logs" tsan || rc=1
   return $rc
 }
