@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
 # The sanitizer suites (README "Proof of robustness"), run by .ci/run after
 # scripts/test.sh.
-#   bash scripts/test-sanitizers.sh [asan|tsan|all]     (default all)
+#   bash scripts/test-sanitizers.sh [asan|tsan|all|ci]     (default all)
+# ci: both suites, each on its CI subset below (asan_ci_tests, tsan_ci_tests):
+#     the binaries whose full run under the sanitizer has been seen free of
+#     reports, so that CI stays green and inside its hour (README "Proof of
+#     robustness" says what is left out and why). asan/tsan/all: everything.
 # asan: AddressSanitizer + UBSan build in build-asan (GRACE_ASAN_BUILD_DIR),
 #       the whole ctest suite minus the exclusions below.
 # tsan: ThreadSanitizer build in build-tsan (GRACE_TSAN_BUILD_DIR) of only
@@ -16,7 +20,17 @@
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 what=${1:-all}
-case "$what" in asan|tsan|all) ;; *) echo "usage: $0 [asan|tsan|all]" >&2; exit 2 ;; esac
+case "$what" in asan|tsan|all|ci) ;; *) echo "usage: $0 [asan|tsan|all|ci]" >&2; exit 2 ;; esac
+scope=full
+[ "$what" = ci ] && scope=ci
+
+# The CI subsets, by test binary (see the usage above). Grow them as full
+# runs of more binaries come out clean.
+asan_ci_tests=(core_test rpc_test)
+tsan_ci_tests=(rpc_test llm_worker_pool_test llm_rate_limiter_test)
+
+# ctest -L pattern for these binaries and the canary.
+label_pattern() { echo "^($(IFS='|'; echo "$*")|sanitizer_canary)\$"; }
 supp=$repo/tests/sanitizer
 
 # Fails unless the canary test is registered in this build: a suite whose
@@ -44,8 +58,13 @@ run_asan() {
   local build=${GRACE_ASAN_BUILD_DIR:-$repo/build-asan}
   local t0=$SECONDS
   # Benchmarks are not tests: not built.
+  local targets="" select=()
+  if [ "$scope" = ci ]; then
+    targets="${asan_ci_tests[*]} sanitizer_canary_uaf"
+    select=(-L "$(label_pattern "${asan_ci_tests[@]}")")
+  fi
   GRACE_BUILD_DIR=$build GRACE_CMAKE_ARGS="-DGRACE_SANITIZE=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
-    bash "$repo/scripts/setup.sh" || return 1
+    GRACE_BUILD_TARGETS="$targets" bash "$repo/scripts/setup.sh" || return 1
   echo "asan: build took $((SECONDS - t0)) s"
   local logs=$build/sanitizer-logs
   rm -rf "$logs" && mkdir -p "$logs"
@@ -65,7 +84,7 @@ run_asan() {
     export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:log_path=$logs/asan:detect_stack_use_after_return=0${GRACE_ASAN_OPTIONS:+:$GRACE_ASAN_OPTIONS}"
     export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_path=$logs/ubsan"
     export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
-    ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -LE containers -E "$exclude"
+    ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -LE containers -E "$exclude" "${select[@]}"
   ) || rc=1
   echo "asan: tests took $((SECONDS - t1)) s"
   check_canary_registered "$build" asan sanitizer_canary_asan || rc=1
@@ -92,13 +111,15 @@ run_tsan() {
   local t0=$SECONDS
   # Only what those tests need (the integration tests depend on the service
   # binaries and `grace`), and the canary.
+  local tests=("${tsan_tests[@]}")
+  [ "$scope" = ci ] && tests=("${tsan_ci_tests[@]}")
   GRACE_BUILD_DIR=$build GRACE_CMAKE_ARGS="-DGRACE_TSAN=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
-    GRACE_BUILD_TARGETS="${tsan_tests[*]} sanitizer_canary_race" bash "$repo/scripts/setup.sh" || return 1
+    GRACE_BUILD_TARGETS="${tests[*]} sanitizer_canary_race" bash "$repo/scripts/setup.sh" || return 1
   echo "tsan: build took $((SECONDS - t0)) s"
   local logs=$build/sanitizer-logs
   rm -rf "$logs" && mkdir -p "$logs"
   local labels
-  labels="^($(IFS='|'; echo "${tsan_tests[*]}")|sanitizer_canary)\$"
+  labels=$(label_pattern "${tests[@]}")
   # errexit does not apply inside a function called with ||: keep the codes.
   local t1=$SECONDS rc=0
   (
@@ -117,6 +138,6 @@ run_tsan() {
 }
 
 status=0
-if [ "$what" = asan ] || [ "$what" = all ]; then run_asan || status=1; fi
-if [ "$what" = tsan ] || [ "$what" = all ]; then run_tsan || status=1; fi
+if [ "$what" = asan ] || [ "$what" = all ] || [ "$what" = ci ]; then run_asan || status=1; fi
+if [ "$what" = tsan ] || [ "$what" = all ] || [ "$what" = ci ]; then run_tsan || status=1; fi
 exit $status

@@ -2,6 +2,7 @@
 // counted on /metrics, model info is exported, drain finishes in-flight calls.
 #include "common/rpc/server.h"
 
+#include <atomic>
 #include <chrono>
 #include <future>
 #include <thread>
@@ -26,17 +27,21 @@ using namespace std::chrono_literals;
 using grace::testing::HttpGet;
 using grace::testing::LoopbackOptions;
 
-// A gate whose Classify takes `delay` and echoes scene ids.
+// A gate whose Classify takes `delay` and echoes scene ids; `entered` is
+// set once a call is inside the handler.
 class SlowGate final : public grace::v1::GateService::Service {
  public:
   explicit SlowGate(std::chrono::milliseconds delay) : delay_(delay) {}
   grpc::Status Classify(grpc::ServerContext*, const grace::v1::ClassifyRequest* req,
                         grace::v1::ClassifyResponse* resp) override {
+    entered.store(true);
     std::this_thread::sleep_for(delay_);
     if (req->scenes_size() == 0) return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "scenes is empty");
     for (const auto& s : req->scenes()) resp->add_results()->set_scene_id(s.scene_id());
     return grpc::Status::OK;
   }
+
+  std::atomic<bool> entered{false};
 
  private:
   std::chrono::milliseconds delay_;
@@ -98,7 +103,12 @@ TEST(Server, DrainFinishesInFlightCalls) {
     grpc::ClientContext ctx;
     return stub->Classify(&ctx, req, &resp).error_code();
   });
-  std::this_thread::sleep_for(100ms);  // the call is now in the handler
+  // Shut down only once the call is in the handler: a fixed sleep was too
+  // short under ThreadSanitizer on a loaded machine (the call had not
+  // arrived, so it got UNAVAILABLE instead of being drained).
+  const auto give_up = std::chrono::steady_clock::now() + 30s;
+  while (!gate.entered.load() && std::chrono::steady_clock::now() < give_up) std::this_thread::sleep_for(5ms);
+  ASSERT_TRUE(gate.entered.load()) << "the call never reached the handler";
   server.RequestShutdown();
   server.Wait();
   EXPECT_EQ(call.get(), grpc::StatusCode::OK);
@@ -200,7 +210,9 @@ TEST(Server, ServesMutualTlsWithTokensAndOpenHealth) {
   const std::string target = "127.0.0.1:" + std::to_string(server.grpc_port());
   const ChannelSecurityOptions client{.tls_ca = paths->ca, .tls_client_cert = paths->client_cert,
                                       .tls_client_key = paths->client_key};
-  EXPECT_TRUE(WaitUntilServing(target, 5s, client).ok());
+  // Returns as soon as the server answers; 30 s because a TLS handshake
+  // under ThreadSanitizer on a loaded 2-core machine took more than 5 s.
+  EXPECT_TRUE(WaitUntilServing(target, 30s, client).ok());
   EXPECT_FALSE(WaitUntilServing(target, 500ms).ok()) << "plaintext must not reach a TLS server";
 
   auto call = [&](const ChannelSecurityOptions& security) {
