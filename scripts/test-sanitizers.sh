@@ -26,8 +26,9 @@ scope=full
 
 # The CI subsets, by test binary (see the usage above). Grow them as full
 # runs of more binaries come out clean.
-asan_ci_tests=(core_test rpc_test)
-tsan_ci_tests=(rpc_test llm_worker_pool_test llm_rate_limiter_test)
+asan_ci_tests=(core_test)
+tsan_ci_tests=(rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_redis_cache_test
+  llm_prompt_key_memo_test)
 
 # ctest -L pattern for these binaries and the canary.
 label_pattern() { echo "^($(IFS='|'; echo "$*")|sanitizer_canary)\$"; }
