@@ -28,7 +28,10 @@ scope=full
 # runs of more binaries come out clean.
 asan_ci_tests=(core_test)
 tsan_ci_tests=(rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_redis_cache_test
-  llm_prompt_key_memo_test)
+  llm_prompt_key_memo_test llm_labeller_test llm_prompt_test)
+# Not yet in it although it leaves no TSan report: llm_openai_backend_test,
+# whose wall-clock bounds (answer within 300 ms / 600 ms of the deadline)
+# two of its tests miss under TSan on a loaded machine.
 
 # ctest -L pattern for these binaries and the canary.
 label_pattern() { echo "^($(IFS='|'; echo "$*")|sanitizer_canary)\$"; }
