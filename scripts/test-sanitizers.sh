@@ -26,7 +26,7 @@ scope=full
 
 # The CI subsets, by test binary (see the usage above). Grow them as full
 # runs of more binaries come out clean.
-asan_ci_tests=(core_test)
+asan_ci_tests=(core_test rpc_test)
 tsan_ci_tests=(rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_redis_cache_test
   llm_prompt_key_memo_test llm_labeller_test llm_prompt_test)
 # Not yet in it although it leaves no TSan report: llm_openai_backend_test,
