@@ -9,7 +9,7 @@
 #   rpc/   grace_rpc         server bootstrap, channels
 #   api/   grace_api_convert proto <-> core conversions
 #   security/ grace_security  token digests, client table, permissions, private CA
-add_library(grace_core STATIC core/status.cc core/schema.cc core/explanation.cc core/slot_scores.cc core/utf8.cc)
+add_library(grace_core STATIC core/status.cc core/schema.cc core/explanation.cc core/slot_scores.cc core/utf8.cc core/log_mark.cc)
 target_link_libraries(grace_core PUBLIC Threads::Threads)
 
 add_subdirectory(security)

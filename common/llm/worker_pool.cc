@@ -1,5 +1,7 @@
 #include "common/llm/worker_pool.h"
 
+#include "common/core/log_mark.h"
+
 #include <algorithm>
 #include <atomic>
 #include <memory>
@@ -130,7 +132,11 @@ Status ParallelFor(WorkerPool* pool, size_t n, size_t max_parallel, const std::f
   if (pool == nullptr) own.emplace(static_cast<int>(helpers), helpers);
   auto run = std::make_shared<ParallelRun>(&fn, n);
   for (size_t h = 0; h < helpers; ++h) {
-    auto help = [run] { run->Help(); };
+    // The helper's log lines carry the call's request id too.
+    auto help = [run, mark = std::string(CurrentLogMark())] {
+      const ScopedLogMark marked(mark);
+      run->Help();
+    };
     if (!(own ? own->TrySubmit(help) : pool->TrySubmitToIdle(help))) break;
   }
   run->RunItems();

@@ -1,5 +1,7 @@
 #include "common/rpc/limits.h"
 
+#include <thread>
+
 namespace grace::rpc {
 
 void AddLimitFlags(CLI::App& app, ServerLimits& l) {
@@ -37,6 +39,8 @@ Status CheckBatchItems(int items, int max, std::string_view field) {
 }
 
 InflightLimiter::Token InflightLimiter::TryAcquire() {
+  last_arrival_ns_.store(std::chrono::steady_clock::now().time_since_epoch().count(), std::memory_order_relaxed);
+  if (draining()) return nullptr;
   const int now = in_flight_.fetch_add(1, std::memory_order_acq_rel) + 1;
   if (max_ > 0 && now > max_) {
     in_flight_.fetch_sub(1, std::memory_order_acq_rel);
@@ -49,9 +53,25 @@ InflightLimiter::Token InflightLimiter::TryAcquire() {
 }
 
 grpc::Status InflightLimiter::Refusal() const {
+  if (draining()) {
+    return grpc::Status(grpc::StatusCode::UNAVAILABLE,
+                        "shutting down (SIGTERM): the call was not started; retry, another replica may answer");
+  }
   return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                       "overloaded: " + std::to_string(max_) +
                           " calls already in flight (--max-inflight, GRACE_MAX_INFLIGHT); retry with backoff");
+}
+
+bool InflightLimiter::WaitQuiet(std::chrono::milliseconds quiet,
+                                std::chrono::steady_clock::time_point deadline) const {
+  using Clock = std::chrono::steady_clock;
+  for (;;) {
+    const auto now = Clock::now();
+    const auto last = Clock::time_point(Clock::duration(last_arrival_ns_.load(std::memory_order_relaxed)));
+    if (in_flight() == 0 && now - last >= quiet) return true;
+    if (now >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
 }
 
 grpc::Status CallLimits::Admit(int items, std::string_view field, InflightLimiter::Token* token) const {

@@ -6,6 +6,8 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -48,14 +50,31 @@ class InflightLimiter {
   // Held while a call is in flight; null when the limit is reached.
   using Token = std::shared_ptr<void>;
   Token TryAcquire();
-  // RESOURCE_EXHAUSTED naming --max-inflight and its value.
+  // RESOURCE_EXHAUSTED naming --max-inflight and its value; UNAVAILABLE
+  // once draining.
   grpc::Status Refusal() const;
   int in_flight() const { return in_flight_.load(std::memory_order_relaxed); }
   int max() const { return max_; }
 
+  // SIGTERM: every call from now on is refused with UNAVAILABLE (not
+  // started; the client may retry another replica) while the server still
+  // accepts and matches calls. gRPC's Shutdown cancels the calls that have
+  // arrived but are not yet matched to a handler, and under load there are
+  // always some (the callback server keeps one request posted per method):
+  // they ended CANCELLED. Refusing first, and shutting down once no call has
+  // come for a while, leaves none of them.
+  void StartDraining() { draining_.store(true, std::memory_order_release); }
+  bool draining() const { return draining_.load(std::memory_order_acquire); }
+  // Waits until no call holds a token and none has arrived for `quiet`, or
+  // until `deadline`; true when quiet.
+  bool WaitQuiet(std::chrono::milliseconds quiet, std::chrono::steady_clock::time_point deadline) const;
+
  private:
   const int max_;
   std::atomic<int> in_flight_{0};
+  std::atomic<bool> draining_{false};
+  // steady_clock nanoseconds of the last TryAcquire.
+  std::atomic<int64_t> last_arrival_ns_{0};
 };
 
 // What an adapter enforces per call: set from the server's limits

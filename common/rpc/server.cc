@@ -4,6 +4,7 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -14,8 +15,12 @@
 #include <grpcpp/impl/server_builder_option.h>
 #include <grpcpp/impl/server_builder_plugin.h>
 #include <grpcpp/support/server_interceptor.h>
+#include <spdlog/pattern_formatter.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+
+#include "common/rpc/grpc_status.h"
+#include "common/rpc/request_id.h"
 
 namespace grace::rpc {
 namespace {
@@ -23,7 +28,8 @@ namespace {
 using grpc::experimental::InterceptionHookPoints;
 
 // Counts every call by method and final status, so handlers stay free of
-// metrics code.
+// metrics code, and logs each failed call once with its x-request-id (the
+// client's, or the one the handler sends back in its initial metadata).
 class RpcMetricsInterceptor : public grpc::experimental::Interceptor {
  public:
   RpcMetricsInterceptor(grpc::experimental::ServerRpcInfo* info, Metrics* metrics)
@@ -34,16 +40,55 @@ class RpcMetricsInterceptor : public grpc::experimental::Interceptor {
   }
 
   void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
+    if (methods->QueryInterceptionHookPoint(InterceptionHookPoints::POST_RECV_INITIAL_METADATA)) {
+      ReadRequestId(methods->GetRecvInitialMetadata());
+    }
+    if (methods->QueryInterceptionHookPoint(InterceptionHookPoints::PRE_SEND_INITIAL_METADATA)) {
+      if (auto* sent = methods->GetSendInitialMetadata()) {
+        if (auto it = sent->find(kRequestIdHeader); it != sent->end()) request_id_ = it->second;
+      }
+    }
     if (methods->QueryInterceptionHookPoint(InterceptionHookPoints::PRE_SEND_STATUS)) {
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-      metrics_->ObserveRpc(method_, methods->GetSendStatus().error_code(), seconds);
+      const grpc::Status status = methods->GetSendStatus();
+      metrics_->ObserveRpc(method_, status.error_code(), seconds);
+      LogCall(status, seconds);
     }
     methods->Proceed();
   }
 
  private:
+  void ReadRequestId(std::multimap<grpc::string_ref, grpc::string_ref>* received) {
+    if (received == nullptr) return;
+    const auto it = received->find(kRequestIdHeader);
+    if (it == received->end()) return;
+    const std::string_view id(it->second.data(), it->second.size());
+    if (IsValidRequestId(id)) request_id_.assign(id);
+  }
+
+  // Faults of the service or its backends are warnings; the caller's own
+  // mistakes, refusals, cancellations and deadlines, and answered calls,
+  // are debug lines (a client that sends bad input would otherwise fill the
+  // log).
+  void LogCall(const grpc::Status& status, double seconds) const {
+    const auto code = status.error_code();
+    const bool fault = code == grpc::StatusCode::UNKNOWN || code == grpc::StatusCode::INTERNAL ||
+                       code == grpc::StatusCode::DATA_LOSS || code == grpc::StatusCode::UNAVAILABLE ||
+                       code == grpc::StatusCode::FAILED_PRECONDITION || code == grpc::StatusCode::UNIMPLEMENTED;
+    const auto level = fault ? spdlog::level::warn : spdlog::level::debug;
+    if (!spdlog::should_log(level)) return;
+    const ScopedRequestId mark(request_id_);
+    if (status.ok()) {
+      spdlog::debug("{} answered after {:.1f} ms", method_, seconds * 1000);
+    } else {
+      spdlog::log(level, "{} failed after {:.1f} ms: {} {}", method_, seconds * 1000,
+                  GrpcCodeName(static_cast<int>(code)), status.error_message());
+    }
+  }
+
   Metrics* metrics_;
   std::string method_;
+  std::string request_id_;
   std::chrono::steady_clock::time_point start_;
 };
 
@@ -66,6 +111,19 @@ class WithoutReflection : public grpc::ServerBuilderOption {
   void UpdatePlugins(std::vector<std::unique_ptr<grpc::ServerBuilderPlugin>>* plugins) override {
     std::erase_if(*plugins, [](const auto& plugin) { return plugin->name() == "proto_server_reflection"; });
   }
+};
+
+// "[req ID] " while the logging thread works on a call with an id.
+class RequestIdFlag : public spdlog::custom_flag_formatter {
+ public:
+  void format(const spdlog::details::log_msg&, const std::tm&, spdlog::memory_buf_t& dest) override {
+    const std::string_view id = CurrentRequestId();
+    if (id.empty()) return;
+    dest.append(std::string_view("[req "));
+    dest.append(id);
+    dest.append(std::string_view("] "));
+  }
+  std::unique_ptr<custom_flag_formatter> clone() const override { return std::make_unique<RequestIdFlag>(); }
 };
 
 sigset_t ServerSignals() {
@@ -124,7 +182,10 @@ void BlockServerSignals() {
 
 void SetupLogging(const std::string& service, const std::string& level) {
   auto logger = spdlog::stderr_color_mt(service);
-  logger->set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ " + service + " [%t] %v");
+  // %* is the request id of the call the logging thread works on (request_id.h).
+  auto formatter = std::make_unique<spdlog::pattern_formatter>();
+  formatter->add_flag<RequestIdFlag>('*').set_pattern("%Y-%m-%dT%H:%M:%S.%e %^%l%$ " + service + " [%t] %*%v");
+  logger->set_formatter(std::move(formatter));
   logger->set_level(spdlog::level::from_str(level));
   spdlog::set_default_logger(logger);
 }
@@ -213,7 +274,23 @@ void Server::Wait() {
 void Server::Drain() {
   if (!server_) return;
   SetServing(false);
-  server_->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(options_.shutdown_grace_ms));
+  // Refuse first (UNAVAILABLE, limits.h), shut down once the calls in
+  // flight are done and no new one has come for kQuiet: gRPC's Shutdown
+  // would cancel the calls not yet matched to a handler. A client that
+  // keeps calling cannot hold the drain past kMaxRefusing; Shutdown then
+  // gives the calls in flight what is left of the grace.
+  constexpr auto kQuiet = std::chrono::milliseconds(100);
+  constexpr auto kMaxRefusing = std::chrono::milliseconds(2000);
+  const auto now = std::chrono::steady_clock::now();
+  const auto end = now + std::chrono::milliseconds(options_.shutdown_grace_ms);
+  inflight_.StartDraining();
+  if (!inflight_.WaitQuiet(kQuiet, std::min(end, now + kMaxRefusing))) {
+    spdlog::info("drain: {} calls in flight, calls still arriving; shutting down the server (they get what is left "
+                 "of --shutdown-grace-ms {})",
+                 inflight_.in_flight(), options_.shutdown_grace_ms);
+  }
+  server_->Shutdown(std::chrono::system_clock::now() +
+                    std::max(std::chrono::steady_clock::duration::zero(), end - std::chrono::steady_clock::now()));
   server_->Wait();
   server_.reset();
   spdlog::info("{} stopped", service_);

@@ -7,6 +7,7 @@
 #include "common/api/convert.h"
 #include "common/api/model_info.h"
 #include "common/rpc/grpc_status.h"
+#include "common/rpc/request_id.h"
 
 namespace grace::services::llm {
 
@@ -97,7 +98,8 @@ class PooledCall : public grpc::ServerUnaryReactor {
   PooledCall(LlmService* service, grpc::CallbackServerContext* context)
       : service_(service),
         cancelled_(std::make_shared<std::atomic<bool>>(false)),
-        call_(SteadyDeadline(context->deadline()), cancelled_) {}
+        call_(SteadyDeadline(context->deadline()), cancelled_),
+        request_id_(rpc::ClientRequestId(*context)) {}
 
   // Queues the work, or refuses the call when the queue is full.
   void Start() {
@@ -129,6 +131,8 @@ class PooledCall : public grpc::ServerUnaryReactor {
     auto& m = service_->metrics_;
     if (m.queued) m.queued->Decrement();
     if (m.running) m.running->Increment();
+    // The HTTP and cache log lines of this call carry its x-request-id.
+    const rpc::ScopedRequestId mark(request_id_);
     // A call that waited past its deadline, or was cancelled while queued,
     // costs no backend work.
     Status waited = call_.Check("while it waited for a worker thread");
@@ -140,6 +144,7 @@ class PooledCall : public grpc::ServerUnaryReactor {
   LlmService* service_;
   std::shared_ptr<std::atomic<bool>> cancelled_;
   const CallContext call_;
+  const std::string request_id_;
   rpc::InflightLimiter::Token token_;
 };
 

@@ -1,7 +1,7 @@
 # grace-orchestrator: the robots' API. grace_orchestrator_service holds the
 # routing and the gRPC adapter, so tests run it in-process.
 add_library(grace_orchestrator_service STATIC
-  backends.cc backend_call.cc assess_item.cc group_assessment.cc assessor.cc assess_stream.cc explain.cc
+  backends.cc backend_call.cc call_scope.cc assess_item.cc group_assessment.cc assessor.cc assess_stream.cc explain.cc
   stack_model_info.cc orchestrator_service.cc interaction.cc interaction_flags.cc)
 target_link_libraries(grace_orchestrator_service PUBLIC grace_api_convert grace_rpc grace_proto grace_memory CLI11::CLI11)
 add_executable(grace-orchestrator main.cc)

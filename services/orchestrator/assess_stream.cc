@@ -5,8 +5,9 @@
 namespace grace::services::orchestrator {
 
 AssessStreamReactor::AssessStreamReactor(Assessor* assessor, grpc::CallbackServerContext* context,
-                                         std::shared_ptr<void> token)
-    : assessor_(assessor), client_deadline_(context->deadline()), token_(std::move(token)) {
+                                         std::shared_ptr<void> token, std::string request_id)
+    : assessor_(assessor), client_deadline_(context->deadline()), request_id_(std::move(request_id)),
+      token_(std::move(token)) {
   reading_ = std::make_unique<Entry>();
   StartRead(&reading_->request);
 }
@@ -91,7 +92,9 @@ void AssessStreamReactor::StartGroup(std::vector<Entry*> group) {
   refs_.fetch_add(1, std::memory_order_relaxed);
   // Not the context: a group started from OnAssessed may run after Finish
   // and OnDone, when gRPC has freed it.
-  assessor_->Run(std::move(items), DeadlineFor(client_deadline_, assessor_->options().backend_timeout),
+  assessor_->Run(std::move(items),
+                 CallScope(DeadlineFor(client_deadline_, assessor_->options().backend_timeout), request_id_,
+                           cancellation_),
                  [this, group = std::move(group)] { OnAssessed(group); });
 }
 
@@ -149,6 +152,7 @@ grpc::Status AssessStreamReactor::FinalStatus() const {
 // still at the backends keep the reactor alive through their references and
 // start nothing further).
 void AssessStreamReactor::OnCancel() {
+  cancellation_->Cancel();  // the groups at the backends end now, not at their deadline
   bool finish;
   grpc::Status final_status;
   {

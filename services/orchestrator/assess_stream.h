@@ -13,6 +13,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <vector>
 
 #include <grpcpp/grpcpp.h>
@@ -28,8 +29,10 @@ class AssessStreamReactor final
  public:
   // Starts reading; the assessor must outlive the call. token (may be null)
   // is the stream's --max-inflight slot, held until the reactor goes.
+  // request_id goes with every backend call of the stream (its initial
+  // metadata must already carry it); a client cancel cancels them.
   AssessStreamReactor(Assessor* assessor, grpc::CallbackServerContext* context,
-                      std::shared_ptr<void> token = nullptr);
+                      std::shared_ptr<void> token = nullptr, std::string request_id = "");
 
   void OnReadDone(bool ok) override;
   void OnWriteDone(bool ok) override;
@@ -62,6 +65,8 @@ class AssessStreamReactor final
   // Read once at the start: the context is freed after OnDone, while groups
   // may still be in flight.
   std::chrono::system_clock::time_point client_deadline_;
+  const std::string request_id_;
+  const std::shared_ptr<CallCancellation> cancellation_ = std::make_shared<CallCancellation>();
   std::mutex mu_;
   std::unique_ptr<Entry> reading_;
   std::map<uint64_t, std::unique_ptr<Entry>> entries_;  // by sequence number

@@ -12,8 +12,8 @@ namespace {
 // Runs the chunks of one batch as groups, at most `parallelism` at a time.
 class ChunkedRun : public std::enable_shared_from_this<ChunkedRun> {
  public:
-  ChunkedRun(Assessor* assessor, std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done)
-      : assessor_(assessor), items_(std::move(items)), deadline_(deadline), done_(std::move(done)),
+  ChunkedRun(Assessor* assessor, std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done)
+      : assessor_(assessor), items_(std::move(items)), scope_(scope), done_(std::move(done)),
         chunk_size_(static_cast<size_t>(std::max(1, assessor->options().max_batch))) {
     chunks_ = (items_.size() + chunk_size_ - 1) / chunk_size_;
     remaining_.store(static_cast<int>(chunks_));
@@ -48,7 +48,7 @@ class ChunkedRun : public std::enable_shared_from_this<ChunkedRun> {
     std::vector<AssessItem*> part(items_.begin() + static_cast<std::ptrdiff_t>(begin),
                                   items_.begin() + static_cast<std::ptrdiff_t>(end));
     auto self = shared_from_this();
-    AssessGroup(assessor_, std::move(part), deadline_, [self] {
+    AssessGroup(assessor_, std::move(part), scope_, [self] {
       if (self->remaining_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
         auto done = std::move(self->done_);
         done();
@@ -60,7 +60,7 @@ class ChunkedRun : public std::enable_shared_from_this<ChunkedRun> {
 
   Assessor* assessor_;
   std::vector<AssessItem*> items_;
-  Deadline deadline_;
+  CallScope scope_;
   std::function<void()> done_;
   size_t chunk_size_;
   size_t chunks_ = 0;
@@ -90,12 +90,12 @@ void Assessor::CountRoute(grace::v1::Route route) {
   if (r > 0 && r < static_cast<int>(routes_.size()) && routes_[r] != nullptr) routes_[r]->Increment();
 }
 
-void Assessor::Run(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done) {
-  AssessGroup(this, std::move(items), deadline, std::move(done));
+void Assessor::Run(std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done) {
+  AssessGroup(this, std::move(items), scope, std::move(done));
 }
 
-void Assessor::RunChunked(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done) {
-  std::make_shared<ChunkedRun>(this, std::move(items), deadline, std::move(done))->Start();
+void Assessor::RunChunked(std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done) {
+  std::make_shared<ChunkedRun>(this, std::move(items), scope, std::move(done))->Start();
 }
 
 }  // namespace grace::services::orchestrator

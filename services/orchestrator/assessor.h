@@ -58,9 +58,9 @@ class Assessor {
 
   // Assesses the items as one group (one call per backend and stage) and
   // calls done once, from some thread, when every item has its answer.
-  void Run(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done);
+  void Run(std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done);
   // The same in chunks of options().max_batch, batch_parallelism at a time.
-  void RunChunked(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done);
+  void RunChunked(std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done);
 
   // grace_route_total{route}.
   void CountRoute(grace::v1::Route route);

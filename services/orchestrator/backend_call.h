@@ -14,12 +14,14 @@
 #include <google/protobuf/arena.h>
 #include <grpcpp/grpcpp.h>
 
+#include <spdlog/spdlog.h>
+
 #include "common/core/status.h"
+#include "common/rpc/request_id.h"
 #include "services/orchestrator/backends.h"
+#include "services/orchestrator/call_scope.h"
 
 namespace grace::services::orchestrator {
-
-using Deadline = std::chrono::system_clock::time_point;
 
 // The client's deadline, or now + default_timeout when it set none.
 Deadline DeadlineFor(const grpc::CallbackServerContext& context, std::chrono::milliseconds default_timeout);
@@ -82,6 +84,10 @@ struct BackendModelInfo : BackendMethod<B, grace::v1::GetModelInfoRequest, grace
 // in AssessBatch before).
 template <typename Method>
 struct BackendCall {
+  // First member, so destroyed last: whichever thread drops the last
+  // reference (the callback, a client cancel, ~Backends) frees the context
+  // while the token still keeps the channels alive.
+  std::unique_ptr<Backends::InFlight> in_flight;
   google::protobuf::Arena arena;
   typename Method::Request& request = *google::protobuf::Arena::CreateMessage<typename Method::Request>(&arena);
   typename Method::Response& response = *google::protobuf::Arena::CreateMessage<typename Method::Response>(&arena);
@@ -90,39 +96,76 @@ struct BackendCall {
   // failure as Backends::Describe words it (OK when the call succeeded).
   grpc::StatusCode code = grpc::StatusCode::OK;
   Status status;
+  // The client call's cancellation and this call's registration there.
+  std::shared_ptr<CallCancellation> cancellation;
+  uint64_t cancel_id = 0;
+
+  // Before the context may be freed: neither ~Backends nor a client cancel
+  // may reach it afterwards.
+  void Unregister() {
+    if (in_flight) in_flight->Unregister();
+    if (cancellation && cancel_id != 0) cancellation->Unregister(cancel_id);
+    cancel_id = 0;
+  }
 };
 
-// Starts the call; done(call) runs once, on a gRPC thread, when it has
-// completed.
+// Ends the call at once with `code` and `message` (never started).
 template <typename Method, typename Done>
-void Invoke(Backends& backends, Deadline deadline, std::shared_ptr<BackendCall<Method>> call, Done done) {
+void FailUnstarted(BackendCall<Method>& call, grpc::StatusCode code, Status status, Done& done) {
+  call.code = code;
+  call.status = std::move(status);
+  call.Unregister();
+  done(call);
+}
+
+// Starts the call; done(call) runs once, on a gRPC thread (or inline when
+// the call cannot start), when it has completed. The call carries the
+// scope's deadline and x-request-id and is cancelled with the client call.
+template <typename Method, typename Done>
+void Invoke(Backends& backends, const CallScope& scope, std::shared_ptr<BackendCall<Method>> call, Done done) {
   using Clock = std::chrono::steady_clock;
-  call->context.set_deadline(deadline);
+  call->context.set_deadline(scope.deadline);
+  if (!scope.request_id.empty()) call->context.AddMetadata(rpc::kRequestIdHeader, scope.request_id);
   const auto begin = Clock::now();
   BackendCall<Method>* raw = call.get();
-  // Aliasing pointer: ~Backends may keep the call (and its context) alive
-  // while it cancels it.
-  auto in_flight = std::make_shared<Backends::InFlight>(
-      &backends, std::weak_ptr<grpc::ClientContext>(std::shared_ptr<grpc::ClientContext>(call, &raw->context)));
+  // Aliasing pointer: ~Backends and a client cancel may keep the call (and
+  // its context) alive while they cancel it.
+  const std::shared_ptr<grpc::ClientContext> context(call, &raw->context);
+  raw->in_flight = std::make_unique<Backends::InFlight>(&backends, context);
+  const std::string backend(BackendName(Method::kBackend));
   if (backends.shutting_down()) {
-    call->code = grpc::StatusCode::UNAVAILABLE;
-    call->status = Unavailable(std::string(BackendName(Method::kBackend)) + " backend: the orchestrator is shutting down");
-    in_flight->Unregister();
-    done(*call);
-    return;
+    return FailUnstarted(*raw, grpc::StatusCode::UNAVAILABLE,
+                         Unavailable(backend + " backend: the orchestrator is shutting down"),
+                         done);
+  }
+  if (scope.cancellation) {
+    raw->cancellation = scope.cancellation;
+    raw->cancel_id = scope.cancellation->Register(context);
+    if (raw->cancel_id == 0) {
+      return FailUnstarted(*raw, grpc::StatusCode::CANCELLED,
+                           Status(StatusCode::kCancelled, backend + " backend not asked: the client call was cancelled"),
+                           done);
+    }
   }
   Method::Start(backends, &raw->context, &raw->request, &raw->response,
-                [&backends, in_flight = std::move(in_flight), begin, call = std::move(call),
-                 done = std::move(done)](grpc::Status status) mutable {
+                [&backends, begin, call = std::move(call), done = std::move(done),
+                 request_id = scope.request_id](grpc::Status status) mutable {
                   backends.Observe(Method::kBackend, status.error_code(), Clock::now() - begin);
                   call->code = status.error_code();
-                  if (!status.ok()) call->status = backends.Describe(Method::kBackend, status);
+                  const rpc::ScopedRequestId mark(request_id);
+                  if (!status.ok()) {
+                    call->status = backends.Describe(Method::kBackend, status);
+                    // A cancel is the client's doing, not a backend fault. The
+                    // mark puts the request id into the line.
+                    if (status.error_code() != grpc::StatusCode::CANCELLED) {
+                      spdlog::warn("{}", call->status.message());
+                    }
+                  }
                   done(*call);
-                  // The context goes before `done` and the token (both
-                  // released with this callback), so ~Backends never races
-                  // the destruction of a context on its channels; it is
-                  // unregistered first, so ~Backends never cancels a freed one.
-                  in_flight->Unregister();
+                  // Unregistered before the context can go, so ~Backends and a
+                  // client cancel never reach a freed one; the context goes
+                  // before the in-flight token (BackendCall's member order).
+                  call->Unregister();
                   call.reset();
                 });
 }

@@ -23,11 +23,11 @@ StatusOr<std::shared_ptr<BackendCall<AutoencoderExplain>>> ExplainCall(
 
 }  // namespace
 
-void ExplainScores(Backends& backends, const grace::v1::ExplainScoresRequest& request, Deadline deadline,
+void ExplainScores(Backends& backends, const grace::v1::ExplainScoresRequest& request, const CallScope& scope,
                    grace::v1::ExplainScoresResponse* response, std::function<void(Status)> done) {
   auto call = ExplainCall(request);
   if (!call.ok()) return done(call.status());
-  Invoke(backends, deadline, std::move(*call),
+  Invoke(backends, scope, std::move(*call),
          [response, done = std::move(done), scene_id = request.scene().scene_id()](auto& answered) {
            if (!answered.status.ok()) return done(answered.status);
            if (answered.response.items_size() != 1) return done(Internal("autoencoder answered no item"));

@@ -16,7 +16,7 @@ namespace grace::services::orchestrator {
 // and writes its explanations to *response. done runs once, with the
 // request's or the backend's failure or OK; request and response must live
 // until then.
-void ExplainScores(Backends& backends, const grace::v1::ExplainScoresRequest& request, Deadline deadline,
+void ExplainScores(Backends& backends, const grace::v1::ExplainScoresRequest& request, const CallScope& scope,
                    grace::v1::ExplainScoresResponse* response, std::function<void(Status)> done);
 
 }  // namespace grace::services::orchestrator

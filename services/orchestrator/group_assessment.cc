@@ -28,8 +28,8 @@ bool SameActions(const grace::v1::AssessRequest& a, const grace::v1::AssessReque
 // flight (shared_ptr), finished exactly once.
 class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
  public:
-  GroupAssessment(Assessor* assessor, std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done)
-      : assessor_(assessor), backends_(assessor->backends()), items_(std::move(items)), deadline_(deadline),
+  GroupAssessment(Assessor* assessor, std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done)
+      : assessor_(assessor), backends_(assessor->backends()), items_(std::move(items)), scope_(scope),
         done_(std::move(done)) {}
 
   // Stage 1: validation, then Classify and Score for the valid items.
@@ -61,8 +61,8 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
     // action and keep the ones each item wants.
     if (same_actions) *score.mutable_actions() = valid_.front()->request->actions();
     if (interaction_) classify.set_return_scaled_features(interaction_->WantsFeatures(valid_));
-    Invoke(backends_, deadline_, gate_call_, [self](auto&) { self->JoinFirstStage(); });
-    Invoke(backends_, deadline_, llm_call_, [self](auto&) { self->JoinFirstStage(); });
+    Invoke(backends_, scope_, gate_call_, [self](auto&) { self->JoinFirstStage(); });
+    Invoke(backends_, scope_, llm_call_, [self](auto&) { self->JoinFirstStage(); });
   }
 
  private:
@@ -134,7 +134,7 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
     auto self = shared_from_this();
     auto remaining = std::make_shared<std::atomic<int>>(static_cast<int>(valid_.size()));
     for (AssessItem* item : valid_) {
-      auto single = std::make_shared<GroupAssessment>(assessor_, std::vector<AssessItem*>{item}, deadline_,
+      auto single = std::make_shared<GroupAssessment>(assessor_, std::vector<AssessItem*>{item}, scope_,
                                                       [self, remaining] {
                                                         if (remaining->fetch_sub(1, std::memory_order_acq_rel) == 1) {
                                                           self->FinishWithoutRecount();
@@ -160,7 +160,7 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
     for (auto& [text, group] : texts) {
       auto call = std::make_shared<BackendCall<LlmLabelExplanation>>();
       call->request.set_text(text);
-      Invoke(backends_, deadline_, call, [self, group = std::move(group)](auto& answered) {
+      Invoke(backends_, scope_, call, [self, group = std::move(group)](auto& answered) {
         self->ApplyLabels(answered, group);
         self->JoinSecondStage();
       });
@@ -169,7 +169,7 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
       auto call = std::make_shared<BackendCall<LlmScore>>();
       for (AssessItem* item : need_scores) api::SceneToProto(item->scene, call->request.add_scenes());
       call->request.set_omit_top_k(true);
-      Invoke(backends_, deadline_, call, [self, need_scores](auto& answered) {
+      Invoke(backends_, scope_, call, [self, need_scores](auto& answered) {
         self->ApplyFullScores(answered, need_scores);
         self->JoinSecondStage();
       });
@@ -241,7 +241,7 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
       api::SlotScoresToProto(item->llm_scores, input->mutable_llm_scores());
       *input->mutable_explanation()->mutable_labels() = item->explanation;
     }
-    Invoke(backends_, deadline_, call, [self, group = std::move(group), may_split](auto& answered) {
+    Invoke(backends_, scope_, call, [self, group = std::move(group), may_split](auto& answered) {
       self->ApplyCorrection(answered, group, may_split);
     });
   }
@@ -302,13 +302,15 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
       auto self = shared_from_this();
       std::vector<AssessItem*> ask;
       ask.swap(to_ask_);
-      return interaction_->Ask(std::move(ask), deadline_, [self] { self->Finish(); });
+      return interaction_->Ask(std::move(ask), scope_, [self] { self->Finish(); });
     }
     if (interaction_) interaction_->Finish(items_);
     for (AssessItem* item : items_) {
       if (item->status.ok()) {
         assessor_->CountRoute(item->response->route());
       } else {
+        // The id an operator looks for in the four services' logs.
+        item->status = Status(item->status.code(), item->status.message() + rpc::RequestIdSuffix(scope_.request_id));
         item->response->Clear();
         // An id over the limit is not echoed (it is what the error is about).
         const std::string& id = item->request->scene().scene_id();
@@ -329,7 +331,7 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
   Assessor* assessor_;
   Backends& backends_;
   std::vector<AssessItem*> items_;
-  Deadline deadline_;
+  CallScope scope_;
   std::function<void()> done_;
   std::vector<AssessItem*> valid_;       // passed validation
   std::vector<AssessItem*> to_correct_;  // uncertain, with an explanation
@@ -348,8 +350,8 @@ class GroupAssessment : public std::enable_shared_from_this<GroupAssessment> {
 
 }  // namespace
 
-void AssessGroup(Assessor* assessor, std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done) {
-  std::make_shared<GroupAssessment>(assessor, std::move(items), deadline, std::move(done))->Start();
+void AssessGroup(Assessor* assessor, std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done) {
+  std::make_shared<GroupAssessment>(assessor, std::move(items), scope, std::move(done))->Start();
 }
 
 }  // namespace grace::services::orchestrator

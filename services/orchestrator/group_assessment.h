@@ -23,6 +23,6 @@ class Assessor;
 
 // Starts the group's assessment; done runs once, from some thread, when
 // every item has its answer (and its route counted).
-void AssessGroup(Assessor* assessor, std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done);
+void AssessGroup(Assessor* assessor, std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done);
 
 }  // namespace grace::services::orchestrator

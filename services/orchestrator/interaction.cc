@@ -132,7 +132,7 @@ bool Interaction::Recall(AssessItem* item) {
   return true;
 }
 
-void Interaction::Ask(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done) {
+void Interaction::Ask(std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done) {
   if (!options_.questions || items.empty()) return done();
   // The autoencoder needs every slot's LLM score: items that asked for a
   // subset get one full Score call first (as a correction does).
@@ -140,23 +140,23 @@ void Interaction::Ask(std::vector<AssessItem*> items, Deadline deadline, std::fu
   for (AssessItem* item : items) {
     if (item->llm_scores.FirstMissing()) partial.push_back(item);
   }
-  if (partial.empty()) return Rank(std::move(items), deadline, std::move(done));
+  if (partial.empty()) return Rank(std::move(items), scope, std::move(done));
   auto call = std::make_shared<BackendCall<LlmScore>>();
   for (AssessItem* item : partial) api::SceneToProto(item->scene, call->request.add_scenes());
   call->request.set_omit_top_k(true);
-  Invoke(*backends_, deadline, call,
-         [this, items = std::move(items), partial, deadline, done = std::move(done)](auto& answered) mutable {
+  Invoke(*backends_, scope, call,
+         [this, items = std::move(items), partial, scope, done = std::move(done)](auto& answered) mutable {
            if (answered.status.ok() && answered.response.results_size() == static_cast<int>(partial.size())) {
              for (size_t i = 0; i < partial.size(); ++i) {
                api::ReadAnsweredScores(answered.response.results(static_cast<int>(i)).scores(),
                                        &partial[i]->llm_scores);
              }
            }
-           Rank(std::move(items), deadline, std::move(done));
+           Rank(std::move(items), scope, std::move(done));
          });
 }
 
-void Interaction::Rank(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done) {
+void Interaction::Rank(std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done) {
   std::vector<AssessItem*> ready;
   for (AssessItem* item : items) {
     if (!item->llm_scores.FirstMissing()) ready.push_back(item);
@@ -166,7 +166,7 @@ void Interaction::Rank(std::vector<AssessItem*> items, Deadline deadline, std::f
   for (AssessItem* item : ready) {
     api::SlotScoresToProto(item->llm_scores, call->request.add_items()->mutable_llm_scores());
   }
-  Invoke(*backends_, deadline, call, [this, ready = std::move(ready), done = std::move(done)](auto& answered) {
+  Invoke(*backends_, scope, call, [this, ready = std::move(ready), done = std::move(done)](auto& answered) {
     if (!answered.status.ok() || answered.response.items_size() != static_cast<int>(ready.size())) {
       Count(questions_failed_);
       spdlog::debug("no questions: {}", answered.status.ok() ? "autoencoder answered a wrong item count"

@@ -60,7 +60,7 @@ class Interaction {
   // with one Whatif call (after one Score call for the items that asked for
   // some actions only); a failure leaves them without questions (the route
   // stands) and is counted. done runs once.
-  void Ask(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done);
+  void Ask(std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done);
   // After the group: remembers the request explanations of items with a
   // user id, counts answers and questions.
   void Finish(const std::vector<AssessItem*>& items);
@@ -73,7 +73,7 @@ class Interaction {
   Interaction(Backends* backends, InteractionOptions options, std::unique_ptr<memory::MemoryStore> store,
               prometheus::Registry* registry);
   // Ask's second step: one Whatif call for the items with every slot scored.
-  void Rank(std::vector<AssessItem*> items, Deadline deadline, std::function<void()> done);
+  void Rank(std::vector<AssessItem*> items, const CallScope& scope, std::function<void()> done);
   void Count(prometheus::Counter* c) {
     if (c != nullptr) c->Increment();
   }

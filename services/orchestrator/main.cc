@@ -60,6 +60,8 @@ int main(int argc, char** argv) {
       ->envname("GRACE_MAX_EXPLANATION_CHARS")
       ->check(CLI::Range(1, 1 << 20))
       ->capture_default_str();
+  grace::rpc::ClientRateOptions client_rate;
+  grace::rpc::AddClientRateFlags(app, client_rate);
   grace::services::orchestrator::InteractionOptions interaction_options;
   grace::services::orchestrator::AddInteractionFlags(app, interaction_options);
   CLI11_PARSE(app, argc, argv);
@@ -83,6 +85,8 @@ int main(int argc, char** argv) {
                                                              server.metrics().registry().get(),
                                                              std::move(*interaction));
   service.SetInflightLimiter(&server.inflight());
+  grace::rpc::ClientRateLimiter client_rate_limiter(client_rate);
+  service.SetClientRateLimiter(&client_rate_limiter);
   server.AddService(&service);
   if (auto s = server.Start(); !s.ok()) {
     spdlog::critical("{}", s.message());
@@ -90,6 +94,10 @@ int main(int argc, char** argv) {
   }
   spdlog::info("backends: --gate {} --llm {} --autoencoder {} (backend timeout {} ms)", targets.gate, targets.llm,
                targets.autoencoder, backend_timeout_ms);
+  if (client_rate_limiter.enabled()) {
+    spdlog::info("per-client rate: {:g} scenes/s, burst {:g} (--client-rate, --client-burst), {} clients tracked",
+                 client_rate.rate, client_rate.effective_burst(), client_rate.max_tracked_clients);
+  }
   server.OnReload([] { spdlog::info("SIGHUP: the orchestrator has no model to reload"); });
   // No model of its own: ready once listening. Backend health is each
   // backend's own (a call to a missing one fails with UNAVAILABLE naming it).

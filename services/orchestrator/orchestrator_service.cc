@@ -1,10 +1,12 @@
 #include "services/orchestrator/orchestrator_service.h"
 
+#include <algorithm>
 #include <memory>
 #include <vector>
 
 #include "common/api/convert.h"
 #include "common/rpc/grpc_status.h"
+#include "common/rpc/request_id.h"
 #include "common/rpc/transport_security.h"
 #include "services/orchestrator/assess_stream.h"
 #include "services/orchestrator/explain.h"
@@ -25,6 +27,45 @@ class RefusedStream final : public grpc::ServerBidiReactor<grace::v1::AssessRequ
   void OnDone() override { delete this; }
 };
 
+// A unary call whose backend calls are cancelled when the client cancels
+// or its deadline passes (gRPC's DefaultReactor offers no OnCancel).
+class CancellableUnary final : public grpc::ServerUnaryReactor {
+ public:
+  CancellableUnary() : cancellation_(std::make_shared<CallCancellation>()) {}
+  const std::shared_ptr<CallCancellation>& cancellation() const { return cancellation_; }
+  void OnCancel() override { cancellation_->Cancel(); }
+  void OnDone() override { delete this; }
+
+ private:
+  std::shared_ptr<CallCancellation> cancellation_;
+};
+
+// The call's x-request-id (the client's, or a new one), sent back in the
+// initial metadata, with the deadline and the cancellation its backend
+// calls inherit.
+CallScope ScopeFor(grpc::CallbackServerContext& context, Deadline deadline,
+                   std::shared_ptr<CallCancellation> cancellation) {
+  std::string id = rpc::ClientRequestId(context);
+  if (id.empty()) id = rpc::NewRequestId();
+  context.AddInitialMetadata(rpc::kRequestIdHeader, id);
+  return CallScope(deadline, std::move(id), std::move(cancellation));
+}
+
+// Whose rate a call counts against: the authenticated client id
+// (--auth-tokens or an mTLS certificate name), else the peer's address
+// without its port (one host's many connections are one client).
+std::string ClientKey(const grpc::CallbackServerContext& context) {
+  const rpc::Caller caller = rpc::CallerOf(context);
+  if (!caller.client_id.empty()) return caller.client_id;
+  std::string peer = context.peer();
+  const bool ip = peer.starts_with("ipv4:") || peer.starts_with("ipv6:");
+  if (const auto colon = peer.rfind(':'); ip && colon != std::string::npos && colon > 5 &&
+                                          peer.find_first_not_of("0123456789", colon + 1) == std::string::npos) {
+    peer.resize(colon);
+  }
+  return peer;
+}
+
 std::unique_ptr<Interaction> DefaultInteraction(Backends* backends, prometheus::Registry* registry) {
   // The defaults open no store, so this cannot fail.
   auto interaction = Interaction::Create(backends, InteractionOptions{}, registry);
@@ -33,12 +74,20 @@ std::unique_ptr<Interaction> DefaultInteraction(Backends* backends, prometheus::
 
 }  // namespace
 
-rpc::InflightLimiter::Token OrchestratorService::Admit(bool* refused) {
-  *refused = false;
-  if (inflight_ == nullptr) return nullptr;
-  auto token = inflight_->TryAcquire();
-  *refused = token == nullptr;
-  return token;
+grpc::Status OrchestratorService::Admit(grpc::CallbackServerContext& context, int scenes,
+                                        rpc::InflightLimiter::Token* token) {
+  if (inflight_ != nullptr) {
+    *token = inflight_->TryAcquire();
+    if (*token == nullptr) return inflight_->Refusal();
+  }
+  if (client_rate_ != nullptr && client_rate_->enabled()) {
+    if (const Status s = client_rate_->Take(ClientKey(context), std::max(1, scenes)); !s.ok()) {
+      if (rate_limited_ != nullptr) rate_limited_->Increment();
+      token->reset();
+      return rpc::ToGrpc(s);
+    }
+  }
+  return grpc::Status::OK;
 }
 
 OrchestratorService::OrchestratorService(std::unique_ptr<Backends> backends, AssessOptions options,
@@ -47,6 +96,14 @@ OrchestratorService::OrchestratorService(std::unique_ptr<Backends> backends, Ass
       interaction_(interaction ? std::move(interaction) : DefaultInteraction(backends_.get(), registry)),
       assessor_(backends_.get(), options, registry, interaction_.get()),
       started_at_unix_ms_(NowUnixMs()) {
+  if (registry != nullptr) {
+    // No client label: the number of clients is unbounded.
+    rate_limited_ = &prometheus::BuildCounter()
+                         .Name("grace_orchestrator_client_rate_limited_total")
+                         .Help("Calls refused because their client was over --client-rate")
+                         .Register(*registry)
+                         .Add({});
+  }
   SetMessageAllocatorFor_Assess(&assess_messages_);
   SetMessageAllocatorFor_AssessBatch(&batch_messages_);
 }
@@ -54,34 +111,33 @@ OrchestratorService::OrchestratorService(std::unique_ptr<Backends> backends, Ass
 grpc::ServerUnaryReactor* OrchestratorService::Assess(grpc::CallbackServerContext* context,
                                                       const grace::v1::AssessRequest* request,
                                                       grace::v1::AssessResponse* response) {
-  auto* reactor = context->DefaultReactor();
-  bool refused;
-  auto token = Admit(&refused);
-  if (refused) {
-    reactor->Finish(inflight_->Refusal());
+  auto* reactor = new CancellableUnary();
+  const CallScope scope = ScopeFor(*context, assessor_.DeadlineFor(*context), reactor->cancellation());
+  rpc::InflightLimiter::Token token;
+  if (grpc::Status refused = Admit(*context, 1, &token); !refused.ok()) {
+    reactor->Finish(grpc::Status(refused.error_code(), refused.error_message() + rpc::RequestIdSuffix(scope.request_id)));
     return reactor;
   }
   auto item = std::make_shared<AssessItem>();
   item->request = request;
   item->response = response;
-  assessor_.Run({item.get()}, assessor_.DeadlineFor(*context),
-                [reactor, item, token] { reactor->Finish(rpc::ToGrpc(item->status)); });
+  assessor_.Run({item.get()}, scope, [reactor, item, token] { reactor->Finish(rpc::ToGrpc(item->status)); });
   return reactor;
 }
 
 grpc::ServerUnaryReactor* OrchestratorService::AssessBatch(grpc::CallbackServerContext* context,
                                                            const grace::v1::AssessBatchRequest* request,
                                                            grace::v1::AssessBatchResponse* response) {
-  auto* reactor = context->DefaultReactor();
+  auto* reactor = new CancellableUnary();
+  const CallScope scope = ScopeFor(*context, assessor_.DeadlineFor(*context), reactor->cancellation());
   const int n = request->requests_size();
   if (const Status limit = rpc::CheckBatchItems(n, assessor_.options().max_batch_items, "requests"); !limit.ok()) {
     reactor->Finish(rpc::ToGrpc(limit));
     return reactor;
   }
-  bool refused;
-  auto token = Admit(&refused);
-  if (refused) {
-    reactor->Finish(inflight_->Refusal());
+  rpc::InflightLimiter::Token token;
+  if (grpc::Status refused = Admit(*context, n, &token); !refused.ok()) {
+    reactor->Finish(grpc::Status(refused.error_code(), refused.error_message() + rpc::RequestIdSuffix(scope.request_id)));
     return reactor;
   }
   auto items = std::make_shared<std::vector<AssessItem>>(static_cast<size_t>(n));
@@ -93,25 +149,31 @@ grpc::ServerUnaryReactor* OrchestratorService::AssessBatch(grpc::CallbackServerC
     pointers[i] = &(*items)[i];
   }
   // A failed scene is an error inside its answer; the call itself succeeds.
-  assessor_.RunChunked(std::move(pointers), assessor_.DeadlineFor(*context),
-                       [reactor, items, token] { reactor->Finish(grpc::Status::OK); });
+  assessor_.RunChunked(std::move(pointers), scope, [reactor, items, token] { reactor->Finish(grpc::Status::OK); });
   return reactor;
 }
 
 grpc::ServerBidiReactor<grace::v1::AssessRequest, grace::v1::AssessResponse>* OrchestratorService::AssessStream(
     grpc::CallbackServerContext* context) {
-  bool refused;
-  auto token = Admit(&refused);
-  if (refused) return new RefusedStream(inflight_->Refusal());
-  return new AssessStreamReactor(&assessor_, context, std::move(token));
+  CallScope scope = ScopeFor(*context, assessor_.DeadlineFor(*context), nullptr);
+  rpc::InflightLimiter::Token token;
+  if (grpc::Status refused = Admit(*context, 1, &token); !refused.ok()) {
+    return new RefusedStream(
+        grpc::Status(refused.error_code(), refused.error_message() + rpc::RequestIdSuffix(scope.request_id)));
+  }
+  return new AssessStreamReactor(&assessor_, context, std::move(token), std::move(scope.request_id));
 }
 
 grpc::ServerUnaryReactor* OrchestratorService::Explain(grpc::CallbackServerContext* context,
                                                        const grace::v1::ExplainScoresRequest* request,
                                                        grace::v1::ExplainScoresResponse* response) {
-  auto* reactor = context->DefaultReactor();
-  ExplainScores(*backends_, *request, assessor_.DeadlineFor(*context), response,
-                [reactor](const Status& status) { reactor->Finish(rpc::ToGrpc(status)); });
+  auto* reactor = new CancellableUnary();
+  CallScope scope = ScopeFor(*context, assessor_.DeadlineFor(*context), reactor->cancellation());
+  ExplainScores(*backends_, *request, scope, response, [reactor, id = scope.request_id](const Status& status) {
+    reactor->Finish(status.ok() ? grpc::Status::OK
+                                : grpc::Status(static_cast<grpc::StatusCode>(status.code()),
+                                               status.message() + rpc::RequestIdSuffix(id)));
+  });
   return reactor;
 }
 

@@ -12,6 +12,7 @@
 
 #include "common/rpc/arena_allocator.h"
 #include "common/rpc/limits.h"
+#include "common/rpc/rate_limiter.h"
 #include "grace/v1/orchestrator.grpc.pb.h"
 #include "services/orchestrator/assessor.h"
 #include "services/orchestrator/backends.h"
@@ -49,12 +50,19 @@ class OrchestratorService final : public grace::v1::OrchestratorService::Callbac
   // --max-inflight for Assess, AssessBatch and AssessStream (a stream is one
   // call for its whole life); null = no limit. Must outlive the service.
   void SetInflightLimiter(rpc::InflightLimiter* limiter) { inflight_ = limiter; }
+  // --client-rate for the same calls, charged per scene (a stream: one per
+  // stream opened); null or disabled = no per-client limit. Must outlive the
+  // service.
+  void SetClientRateLimiter(rpc::ClientRateLimiter* limiter) { client_rate_ = limiter; }
 
  private:
-  // A token for one call, or null when the limit refuses it.
-  rpc::InflightLimiter::Token Admit(bool* refused);
+  // A token for one call of `scenes` scenes, or the refusal (OK status and
+  // a null token when no --max-inflight is set).
+  grpc::Status Admit(grpc::CallbackServerContext& context, int scenes, rpc::InflightLimiter::Token* token);
 
   rpc::InflightLimiter* inflight_ = nullptr;
+  rpc::ClientRateLimiter* client_rate_ = nullptr;
+  prometheus::Counter* rate_limited_ = nullptr;
   std::unique_ptr<Backends> backends_;
   std::unique_ptr<Interaction> interaction_;
   Assessor assessor_;

@@ -273,12 +273,15 @@ def drain(stack, cli, orch, scenes, work):
     for code in sorted(codes):
         sample = [r["error"] for r in recs if r.get("error") and r["error"]["code"] == code]
         print(f"  {code}: {len(sample)} scenes, e.g. {json.dumps(sample[0])}", flush=True)
-    # Known defect, seen in about 1 of 6 runs here: up to one round of calls
-    # (concurrency x batch size) in flight at the orchestrator's SIGTERM ends
-    # CANCELLED (bare message, 14 ms from SIGTERM to stopped) instead of
-    # answered; the cause in the drain (callback API, Server::Shutdown with a
-    # deadline) is not established. Tolerated up to that bound, and printed,
-    # until the drain is fixed; anything more fails. Remove the tolerance then.
+    # Seen in about 1 of 6 runs before the fix: up to one round of calls
+    # (concurrency x batch size) in flight at the orchestrator's SIGTERM ended
+    # CANCELLED (bare message, 14 ms from SIGTERM to stopped). The cause: gRPC's
+    # Server::Shutdown cancels the calls that have arrived but are not yet
+    # matched to a handler. Server::Drain now refuses calls with UNAVAILABLE
+    # first and shuts down once none arrives (regression test:
+    # integration_resilience_test Shutdown.SigtermUnderLoad...). The tolerance
+    # stays, printed, until this container test has been re-run with the fix;
+    # remove it then.
     cancelled = [i for i, r in enumerate(recs) if r.get("error") and r["error"]["code"] == "CANCELLED"]
     if cancelled:
         print(f"NOTE {len(cancelled)} scenes CANCELLED at the orchestrator's SIGTERM instead of drained "

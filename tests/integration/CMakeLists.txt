@@ -49,3 +49,11 @@ endforeach()
 add_test(NAME integration_security_test COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/security_test.py)
 set_tests_properties(integration_security_test PROPERTIES ENVIRONMENT "GRACE_BINARY_DIR=${PROJECT_BINARY_DIR}"
                      SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS integration)
+
+# Deadlines, client cancels and x-request-id through the four services, with
+# grace-llm on the OpenAI-compatible test server.
+grace_add_test(integration_cancellation_test SOURCES cancellation_test.cc LIBS grace_itest_support grace_fake_openai)
+add_dependencies(integration_cancellation_test grace grace-gate grace-autoencoder grace-llm grace-orchestrator)
+# Twice the measured capacity against --max-inflight (grace bench assess --mode overload).
+grace_add_test(integration_overload_test SOURCES overload_test.cc LIBS grace_itest_support)
+add_dependencies(integration_overload_test grace grace-gate grace-autoencoder grace-llm grace-orchestrator)

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "tests/integration/test_support.h"
+#include "tools/grace/client/batch_runner.h"
 #include "tools/grace/client/process.h"
 #include "tools/grace/client/stack.h"
 
@@ -155,6 +156,87 @@ TEST(Limits, MaxInflightRefusesAtOnceBeyondTheLimit) {
   }
   EXPECT_EQ(refused, kCalls - 2);
   (*orch)->Terminate();
+}
+
+// The value of an unlabelled counter in /metrics text, -1 when absent.
+double CounterValue(const std::string& metrics, const std::string& name) {
+  size_t at = 0;
+  while ((at = metrics.find(name, at)) != std::string::npos) {
+    const bool line_start = at == 0 || metrics[at - 1] == '\n';
+    const size_t after = at + name.size();
+    if (line_start && after < metrics.size() && metrics[after] == ' ') return std::stod(metrics.substr(after + 1));
+    at = after;
+  }
+  return -1;
+}
+
+// --client-rate 1 --client-burst 3: one client's first three scenes pass
+// (and fail at the missing backends), the rest of a quick burst are
+// RESOURCE_EXHAUSTED at once, naming the client (the peer address without
+// its port) and the flag; the refusals are counted without a client label.
+TEST(Limits, ClientRateRefusesBeyondTheBurstNamingTheClientAndTheFlag) {
+  if (!std::filesystem::exists(client::ServiceBinary(BinDir(), "orchestrator"))) GTEST_SKIP() << "not built";
+  const std::string dir = TestDir("limits-client-rate");
+  auto orch = StartOrchestrator(dir, {"--client-rate", "1", "--client-burst", "3"});
+  ASSERT_TRUE(orch.ok()) << orch.status().ToString();
+  auto stub = OrchestratorStub((*orch)->address());
+  constexpr int kCalls = 10;
+  int refused = 0;
+  const auto begin = Clock::now();
+  for (int i = 0; i < kCalls; ++i) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + 5s);
+    grace::v1::AssessResponse resp;
+    const auto call_begin = Clock::now();
+    const grpc::Status s = stub->Assess(&ctx, SceneRequest("r" + std::to_string(i)), &resp);
+    if (s.error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED) continue;
+    ++refused;
+    EXPECT_LT(Clock::now() - call_begin, 300ms) << "a refusal must be at once";
+    EXPECT_NE(s.error_message().find("client 'ipv4:127.0.0.1'"), std::string::npos) << s.error_message();
+    EXPECT_NE(s.error_message().find("--client-rate"), std::string::npos) << s.error_message();
+    EXPECT_NE(s.error_message().find("request id"), std::string::npos) << s.error_message();
+  }
+  // One more token per second of the burst's duration (generous on a loaded machine).
+  const int refill = static_cast<int>(std::chrono::duration<double>(Clock::now() - begin).count());
+  EXPECT_LE(refused, kCalls - 3);
+  EXPECT_GE(refused, kCalls - 3 - refill);
+  EXPECT_EQ(CounterValue(Metrics(**orch), "grace_orchestrator_client_rate_limited_total"), refused);
+
+  // A batch is charged per scene: 5 scenes on an empty bucket are refused.
+  grace::v1::AssessBatchRequest batch;
+  for (int i = 0; i < 5; ++i) *batch.add_requests() = SceneRequest("b" + std::to_string(i));
+  grpc::ClientContext ctx;
+  grace::v1::AssessBatchResponse resp;
+  EXPECT_EQ(stub->AssessBatch(&ctx, batch, &resp).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  (*orch)->Terminate();
+}
+
+// `grace batch` against a whole stack limited to 40 scenes/s per client:
+// the refusals are retried with backoff until every scene is answered.
+TEST(Limits, GraceBatchBacksOffOnClientRateRefusalsAndAnswersEveryScene) {
+  GRACE_REQUIRE_STACK(f);
+  const std::string dir = TestDir("limits-batch-backoff");
+  StackSpec spec;
+  spec.orchestrator_args = {"--client-rate", "40", "--client-burst", "4"};
+  auto stack = StartStack(f, dir, spec);
+  ASSERT_TRUE(stack.ok()) << stack.status().ToString();
+  auto scenes = FixtureScenes(f, 60);
+  ASSERT_EQ(scenes.size(), 60u);
+  client::BatchOptions o;
+  o.orchestrator = (*stack)->orchestrator().address();
+  o.out_path = dir + "/out.jsonl";
+  o.concurrency = 2;
+  o.batch_size = 1;
+  o.max_attempts = 12;  // backoff 50 ms doubling to 2 s: ~15 s of patience per scene
+  o.progress = false;
+  auto summary = RunBatch(scenes, o);
+  ASSERT_TRUE(summary.ok()) << summary.status().ToString();
+  EXPECT_EQ(summary->scored, 60) << summary->ToText();
+  EXPECT_EQ(summary->failed, 0) << summary->ToText();
+  EXPECT_GT(summary->retries, 0) << "the rate limit never refused: the test proves nothing";
+  EXPECT_GT(CounterValue(Metrics((*stack)->orchestrator()), "grace_orchestrator_client_rate_limited_total"), 0);
+  std::cout << "grace batch under --client-rate 40: " << summary->scored << " scored, " << summary->retries
+            << " retries, " << summary->wall_seconds << " s\n";
 }
 
 }  // namespace

@@ -6,11 +6,14 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
+#include "common/rpc/metrics.h"
 #include "grace/v1/gate.grpc.pb.h"
 #include "tests/integration/test_support.h"
 #include "tools/grace/client/batch_runner.h"
@@ -184,6 +187,123 @@ TEST(Shutdown, SigtermFinishesInFlightCalls) {
   int status = 0;
   ASSERT_TRUE((*orch)->WaitExit(std::chrono::seconds(10), &status)) << "orchestrator did not exit after draining";
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "exit status " << status;
+}
+
+// The drain defect (tests/containers/compose_test.py saw it): under load,
+// some calls at the orchestrator's SIGTERM ended CANCELLED. gRPC's Shutdown
+// cancels the calls that have arrived but wait to be matched to a handler;
+// the drain now refuses calls with UNAVAILABLE first and shuts down once
+// none arrives. Many clients on their own connections keep the orchestrator
+// busy with small batches through the SIGTERM: every call is answered, or
+// refused UNAVAILABLE before it started (also once the port is closed). The
+// one exception is gRPC's own: a call that reaches a connection in the
+// instant the server shuts down (after the drain has refused calls and
+// then seen none for 100 ms) ends CANCELLED at once, never started; those
+// are counted and printed. On main, calls under full load ended CANCELLED
+// at the SIGTERM and nothing was refused first: this test failed there.
+TEST(Shutdown, SigtermUnderLoadAnswersOrRefusesAndCancelsNoCallItStarted) {
+  GRACE_REQUIRE_STACK(f);
+  const std::string dir = TestDir("shutdown-load");
+  StackSpec spec;
+  spec.orchestrator_args = {"--shutdown-grace-ms", "10000"};
+  auto stack = StartStack(f, dir, spec);
+  ASSERT_TRUE(stack.ok()) << stack.status().ToString();
+  const auto scenes = FixtureScenes(f, 64);
+  ASSERT_FALSE(scenes.empty());
+  constexpr int kClients = 24;
+  std::atomic<bool> stop{false};
+  std::atomic<int> answered{0};
+  std::atomic<Clock::time_point> sigterm_at{Clock::now() + std::chrono::hours(1)};
+  std::atomic<Clock::time_point> first_refusal{Clock::time_point::max()};
+  int cancelled_at_shutdown = 0;
+  std::mutex mu;
+  std::map<std::string, int> by_code;
+  std::vector<std::string> unexpected;
+  std::vector<std::thread> clients;
+  for (int c = 0; c < kClients; ++c) {
+    clients.emplace_back([&, c] {
+      // One connection per client (no shared subchannel), as separate robots have.
+      grpc::ChannelArguments args;
+      args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+      auto stub = grace::v1::OrchestratorService::NewStub(grpc::CreateCustomChannel(
+          (*stack)->orchestrator().address(), grpc::InsecureChannelCredentials(), args));
+      std::chrono::milliseconds backoff(25);
+      for (size_t i = static_cast<size_t>(c); !stop.load(); i += kClients) {
+        grpc::ClientContext ctx;
+        ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+        grace::v1::AssessBatchRequest req;
+        for (size_t k = 0; k < 4; ++k) *req.add_requests() = scenes[(i + k) % scenes.size()];
+        grace::v1::AssessBatchResponse resp;
+        const auto call_start = Clock::now();
+        const grpc::Status s = stub->AssessBatch(&ctx, req, &resp);
+        const auto call_end = Clock::now();
+        {
+          std::lock_guard<std::mutex> lock(mu);
+          ++by_code[std::string(rpc::GrpcCodeName(s.error_code()))];
+          if (s.ok()) {
+            ++answered;
+          } else if (s.error_code() == grpc::StatusCode::UNAVAILABLE) {
+            if (s.error_message().find("shutting down (SIGTERM)") != std::string::npos) {
+              Clock::time_point none = Clock::time_point::max();
+              first_refusal.compare_exchange_strong(none, call_end);
+            }
+          } else {
+            // gRPC 1.51 ends a call that reaches a connection in the instant
+            // its server shuts down (before the client has read the GOAWAY)
+            // CANCELLED, never having started it. Such a call is refused, not
+            // dropped: it came after the drain had refused calls and ended at
+            // once. A call the orchestrator was working on must never end so.
+            const bool refused_at_shutdown = s.error_code() == grpc::StatusCode::CANCELLED &&
+                                             call_start > first_refusal.load() &&
+                                             call_end - call_start < std::chrono::milliseconds(100);
+            if (refused_at_shutdown) {
+              ++cancelled_at_shutdown;
+            } else {
+              auto ms = [&](Clock::time_point t) {
+                return std::to_string(
+                    std::chrono::duration_cast<std::chrono::milliseconds>(t - sigterm_at.load()).count());
+              };
+              unexpected.push_back(std::string(rpc::GrpcCodeName(s.error_code())) + ": " + s.error_message() +
+                                   " (started " + ms(call_start) + " ms, ended " + ms(call_end) +
+                                   " ms after SIGTERM)");
+            }
+          }
+        }
+        if (s.error_code() == grpc::StatusCode::UNAVAILABLE) {
+          // Refused: back off as grace batch does (50 ms doubling to 2 s). A
+          // client that retries at once, thousands of times a second, keeps
+          // the drain from seeing a quiet moment and can still catch gRPC's
+          // Shutdown with a call not yet matched (README "Reliability").
+          backoff = std::min(std::chrono::milliseconds(2000), backoff * 2);
+          std::this_thread::sleep_for(backoff);
+        } else {
+          backoff = std::chrono::milliseconds(25);
+        }
+      }
+    });
+  }
+  const auto warm_until = Clock::now() + std::chrono::seconds(20);
+  while (answered.load() < 200 && Clock::now() < warm_until) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  const int before_sigterm = answered.load();
+  sigterm_at = Clock::now();
+  (*stack)->orchestrator().Signal(SIGTERM);
+  int status = 0;
+  const bool exited = (*stack)->orchestrator().WaitExit(std::chrono::seconds(15), &status);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // calls against the closed port
+  stop = true;
+  for (auto& t : clients) t.join();
+  ASSERT_TRUE(exited) << "orchestrator did not exit after draining";
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "exit status " << status;
+  EXPECT_GE(before_sigterm, 200) << "the load never got going";
+  std::string codes;
+  for (const auto& [code, n] : by_code) codes += code + "=" + std::to_string(n) + " ";
+  std::cout << "SIGTERM under load (" << kClients << " clients): " << codes << "(" << cancelled_at_shutdown
+            << " CANCELLED at once, sent as the server shut down, after the drain's refusals)\n";
+  EXPECT_LT(first_refusal.load(), Clock::time_point::max()) << "the drain never refused a call";
+  std::string all;
+  for (const auto& u : unexpected) all += "\n  " + u;
+  EXPECT_TRUE(unexpected.empty()) << unexpected.size() << " calls neither answered nor UNAVAILABLE:" << all
+                                  << "\ncodes " << codes;
 }
 
 TEST(HotReload, SighupSwapsTheGateModelWithoutFailingACall) {

@@ -44,6 +44,7 @@ struct StackSpec {
   int replicas = 1;
   std::vector<std::string> llm_args;           // default: sim backend
   std::vector<std::string> orchestrator_args;  // extra
+  std::string log_level = "info";              // every service's --log-level
 };
 StatusOr<std::unique_ptr<client::Stack>> StartStack(const Fixture& f, const std::string& dir, const StackSpec& spec = {});
 

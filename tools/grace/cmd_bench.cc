@@ -19,6 +19,7 @@
 #include "tools/grace/client/artifacts.h"
 #include "tools/grace/client/cli_flags.h"
 #include "tools/grace/client/load_generator.h"
+#include "tools/grace/client/overload.h"
 #include "tools/grace/client/process.h"
 #include "tools/grace/client/scene_file.h"
 #include "tools/grace/client/stack_flags.h"
@@ -31,7 +32,7 @@ using nlohmann::json;
 
 struct BenchArgs {
   std::string orchestrator, mode = "unary", in, json_out;
-  double duration_s = 5, warmup_s = 1;
+  double duration_s = 5, warmup_s = 1, overload_factor = 2;
   int concurrency = 16, runs = 3, batch_size = 100, stream_window = 16, connections = 2, deadline_ms = 2000,
       scenes = 200;
   bool json = false, stack = false;
@@ -138,6 +139,16 @@ Status RunBenchCommand(const BenchArgs& a) {
     o.deadline_ms = a.deadline_ms;
     o.runs = a.runs;
     o.pool = pool;
+    if (mode == "overload") {
+      client::OverloadOptions ov;
+      ov.load = o;
+      ov.capacity_concurrency = a.concurrency;
+      ov.factor = a.overload_factor;
+      GRACE_ASSIGN_OR_RETURN(const auto result, client::RunOverload(ov));
+      if (!a.json) std::cout << result.ToText() << std::flush;
+      report["results"].push_back(result.ToJson());
+      continue;
+    }
     GRACE_ASSIGN_OR_RETURN(const auto result, client::RunLoad(o));
     if (!a.json) std::cout << result.ToText() << std::flush;
     report["results"].push_back(result.ToJson());
@@ -164,7 +175,10 @@ Status RunBenchCommand(const BenchArgs& a) {
   }
   if (!a.json_out.empty()) std::ofstream(a.json_out) << report.dump(2) << "\n";
   for (const auto& r : report["results"]) {
-    if (r["median"]["errors"].get<int64_t>() > 0) ExitCode() = 2;
+    // Overload refuses by design; only other errors count there.
+    const bool failed = r["median"].contains("errors") ? r["median"]["errors"].get<int64_t>() > 0
+                                                       : r["median"]["other_errors"].get<int64_t>() > 0;
+    if (failed) ExitCode() = 2;
   }
   return Status::Ok();
 }
@@ -176,8 +190,13 @@ void RegisterBench(CLI::App& root) {
   CLI::App* cmd = bench->add_subcommand(
       "assess", "Closed-loop load on the orchestrator's Assess (loopback only): calls/s and latency percentiles");
   client::AddOrchestratorFlag(cmd, a->orchestrator);
-  cmd->add_option("--mode", a->mode, "unary, batch, stream or all")
-      ->check(CLI::IsMember({"unary", "batch", "stream", "all"}))
+  cmd->add_option("--mode", a->mode,
+                  "unary, batch, stream, all (the three), or overload: unloaded p99, capacity at --concurrency, "
+                  "then --overload-factor x capacity open loop against the orchestrator's --max-inflight")
+      ->check(CLI::IsMember({"unary", "batch", "stream", "all", "overload"}))
+      ->capture_default_str();
+  cmd->add_option("--overload-factor", a->overload_factor, "Offered load as a multiple of the capacity (overload mode)")
+      ->check(CLI::Range(0.1, 10.0))
       ->capture_default_str();
   cmd->add_option("--duration-s", a->duration_s, "Measured seconds per run (<= 120)")->capture_default_str();
   cmd->add_option("--warmup-s", a->warmup_s, "Unmeasured seconds before each run")->capture_default_str();

@@ -222,7 +222,18 @@ std::vector<AssessRequest> MixedRequests(int n) {
   return out;
 }
 
-void ExpectSame(const AssessResponse& a, const AssessResponse& b, const std::string& where) {
+// The answer without the request id its error names (each call has its own).
+AssessResponse WithoutRequestId(AssessResponse r) {
+  if (r.has_error()) {
+    std::string m = r.error().message();
+    if (const auto at = m.rfind(" (request id "); at != std::string::npos) m.resize(at);
+    r.mutable_error()->set_message(m);
+  }
+  return r;
+}
+
+void ExpectSame(const AssessResponse& a0, const AssessResponse& b0, const std::string& where) {
+  const AssessResponse a = WithoutRequestId(a0), b = WithoutRequestId(b0);
   EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString()) << where << "\n" << a.DebugString() << "\n" << b.DebugString();
 }
 
@@ -458,10 +469,13 @@ TEST_F(OrchestratorTest, ExplainNamesAMissingHumanScore) {
   }
   grace::v1::ExplainScoresResponse resp;
   grpc::ClientContext ctx;
+  ctx.AddMetadata("x-request-id", "t-explain-1");
   const grpc::Status s = stub_->Explain(&ctx, req, &resp);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  // The caller's request id ends the message, for the operator's logs.
   EXPECT_EQ(s.error_message(),
-            "human_scores is missing ACTION_CARRY_DRINKS; give one score for each of the scene's 8 actions");
+            "human_scores is missing ACTION_CARRY_DRINKS; give one score for each of the scene's 8 actions "
+            "(request id t-explain-1)");
 }
 
 }  // namespace

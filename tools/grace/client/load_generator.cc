@@ -48,25 +48,6 @@ struct Window {
   bool Counts(Clock::time_point start, Clock::time_point done) const { return start >= begin && done <= end; }
 };
 
-double Percentile(std::vector<double>& v, double q) {
-  if (v.empty()) return 0;
-  const size_t k = static_cast<size_t>(std::max(0.0, std::ceil(q * static_cast<double>(v.size())) - 1));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
-}
-
-std::shared_ptr<grpc::Channel> NewChannel(const std::string& target, int index,
-                                          const std::shared_ptr<grpc::ChannelCredentials>& credentials,
-                                          const rpc::ChannelSecurityOptions& security) {
-  grpc::ChannelArguments args;
-  rpc::AddChannelSecurityArgs(security, &args);
-  // Distinct channel args give each channel its own connection.
-  args.SetInt("grace.bench.connection", index);
-  args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
-  args.SetMaxReceiveMessageSize(64 * 1024 * 1024);
-  return grpc::CreateCustomChannel(target, credentials, args);
-}
-
 // One completion-queue thread driving `inflight` concurrent unary or batch
 // calls until the window ends.
 class AsyncDriver {
@@ -254,6 +235,8 @@ RunResult OneRun(const LoadOptions& o, const std::vector<std::shared_ptr<grpc::C
   return r;
 }
 
+}  // namespace
+
 double Median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -261,7 +244,24 @@ double Median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
 }
 
-}  // namespace
+double Percentile(std::vector<double>& v, double q) {
+  if (v.empty()) return 0;
+  const size_t k = static_cast<size_t>(std::max(0.0, std::ceil(q * static_cast<double>(v.size())) - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+std::shared_ptr<grpc::Channel> NewBenchChannel(const std::string& target, int index,
+                                          const std::shared_ptr<grpc::ChannelCredentials>& credentials,
+                                          const rpc::ChannelSecurityOptions& security) {
+  grpc::ChannelArguments args;
+  rpc::AddChannelSecurityArgs(security, &args);
+  // Distinct channel args give each channel its own connection.
+  args.SetInt("grace.bench.connection", index);
+  args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+  args.SetMaxReceiveMessageSize(64 * 1024 * 1024);
+  return grpc::CreateCustomChannel(target, credentials, args);
+}
 
 RunResult MedianOf(const std::vector<RunResult>& runs) {
   RunResult m;
@@ -303,7 +303,7 @@ StatusOr<LoadReport> RunLoad(const LoadOptions& o) {
   GRACE_ASSIGN_OR_RETURN(const std::string target, rpc::ResolveTarget(o.target));
   std::vector<std::shared_ptr<grpc::Channel>> channels;
   GRACE_ASSIGN_OR_RETURN(const auto credentials, rpc::MakeChannelCredentials(o.security));
-  for (int i = 0; i < o.connections; ++i) channels.push_back(NewChannel(target, i, credentials, o.security));
+  for (int i = 0; i < o.connections; ++i) channels.push_back(NewBenchChannel(target, i, credentials, o.security));
   for (auto& c : channels) {
     if (!c->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(5))) {
       return Unavailable("cannot connect to the orchestrator at " + o.target);

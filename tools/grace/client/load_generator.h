@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include <grpcpp/grpcpp.h>
 #include <nlohmann/json.hpp>
 
 #include "common/core/status.h"
@@ -59,5 +60,14 @@ StatusOr<LoadReport> RunLoad(const LoadOptions& options);
 
 // The median of each field over runs (errors: the sum).
 RunResult MedianOf(const std::vector<RunResult>& runs);
+// The median of v (0 when empty).
+double Median(std::vector<double> v);
+
+// The q-quantile of v (nearest rank; reorders v; 0 when empty).
+double Percentile(std::vector<double>& v, double q);
+// A channel with its own connection (index tells them apart).
+std::shared_ptr<grpc::Channel> NewBenchChannel(const std::string& target, int index,
+                                               const std::shared_ptr<grpc::ChannelCredentials>& credentials,
+                                               const rpc::ChannelSecurityOptions& security);
 
 }  // namespace grace::client

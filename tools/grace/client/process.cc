@@ -220,6 +220,15 @@ int64_t ResidentBytes(pid_t pid) {
   return 0;
 }
 
+int ThreadCount(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("Threads:", 0) == 0) return std::stoi(line.substr(8));
+  }
+  return -1;
+}
+
 StatusOr<std::string> HttpGet(const std::string& url, std::chrono::milliseconds timeout) {
   // A plain HTTP/1.0 GET over a socket: enough for a loopback /metrics page,
   // and no HTTP library whose compiled form must match its header.

@@ -84,6 +84,8 @@ std::string TailOfFile(const std::string& path, int lines = 15);
 
 // Resident set size of a process in bytes (/proc/PID/status VmRSS), 0 if gone.
 int64_t ResidentBytes(pid_t pid);
+// Threads of a process (/proc/PID/status Threads), -1 if gone.
+int ThreadCount(pid_t pid);
 
 // HTTP GET of a loopback URL ("http://127.0.0.1:P/metrics"), for metrics.
 StatusOr<std::string> HttpGet(const std::string& url, std::chrono::milliseconds timeout = std::chrono::milliseconds(3000));
