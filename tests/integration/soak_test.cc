@@ -16,6 +16,7 @@
 #include <signal.h>
 #include <sys/types.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
@@ -52,11 +53,17 @@ struct ProcSample {
   int64_t rss = 0;
   int fds = 0;
   int threads = 0;
+  // Threads of gRPC's own pools (its executor, "default-executor", grows to
+  // 2 x cores and never shrinks; its event engine pool likewise grows under
+  // load): when they reach their size after the warm-up sample is taken is
+  // up to gRPC, so they are checked against a cap, not the warm-up count.
+  int pooled = 0;
+  int own() const { return threads - pooled; }
   std::string thread_names;  // "grpc_global_tim x1, default-execu x4, ..." (for a failure message)
 };
 
 // The process's threads counted by name (/proc/PID/task/*/comm).
-std::string ThreadNames(pid_t pid) {
+std::map<std::string, int> ThreadNames(pid_t pid) {
   std::map<std::string, int> by_name;
   std::error_code ec;
   for (auto it = fs::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec);
@@ -66,6 +73,15 @@ std::string ThreadNames(pid_t pid) {
     std::getline(comm, name);
     ++by_name[name];
   }
+  return by_name;
+}
+
+bool IsGrpcPoolThread(const std::string& name) {
+  // /proc comm names are cut at 15 characters.
+  return name.rfind("default-execu", 0) == 0 || name.rfind("event_engine", 0) == 0;
+}
+
+std::string Describe(const std::map<std::string, int>& by_name) {
   std::string out;
   for (const auto& [name, n] : by_name) out += (out.empty() ? "" : ", ") + name + " x" + std::to_string(n);
   return out;
@@ -84,7 +100,11 @@ ProcSample Sample(pid_t pid) {
   while (std::getline(status, line)) {
     if (line.rfind("Threads:", 0) == 0) s.threads = std::atoi(line.c_str() + 8);
   }
-  s.thread_names = ThreadNames(pid);
+  const auto names = ThreadNames(pid);
+  for (const auto& [name, n] : names) {
+    if (IsGrpcPoolThread(name)) s.pooled += n;
+  }
+  s.thread_names = Describe(names);
   return s;
 }
 
@@ -265,6 +285,10 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
   // the load), so poll until every process is back to its baseline, for at
   // most GRACE_SOAK_SETTLE_SECONDS; a leaked thread or descriptor never
   // comes back and fails the checks below with the last sample.
+  // gRPC's pools are sized from the cores (executor 2 x cores); twice that
+  // again leaves room for the event engine's pool, and a thread leaked per
+  // call or per stream still passes it within seconds.
+  const int pool_cap = 4 * static_cast<int>(std::max(2u, std::thread::hardware_concurrency()));
   const auto settle_start = Clock::now();
   const auto settle_end = settle_start + std::chrono::seconds(*settle_limit);
   bool settled = false;
@@ -274,7 +298,8 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
     settled = true;
     for (size_t i = 0; i < procs.size(); ++i) {
       last.push_back(Sample(procs[i]->pid()));
-      settled = settled && last[i].fds <= warm[i].fds && last[i].threads <= warm[i].threads;
+      settled = settled && last[i].fds <= warm[i].fds && last[i].own() <= warm[i].own() &&
+                last[i].pooled <= std::max(warm[i].pooled, pool_cap);
     }
     if (Clock::now() >= settle_end) break;
   }
@@ -304,8 +329,11 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
                                      << client::TailOfFile(procs[i]->log_file());
     EXPECT_LE(last[i].rss, warm[i].rss * 105 / 100) << procs[i]->name() << " grew more than 5% after warm-up";
     EXPECT_LE(last[i].fds, warm[i].fds) << procs[i]->name() << " holds more file descriptors than after warm-up";
-    EXPECT_LE(last[i].threads, warm[i].threads)
-        << procs[i]->name() << " runs more threads than after warm-up: " << warm[i].thread_names << " after warm-up, "
+    EXPECT_LE(last[i].pooled, std::max(warm[i].pooled, pool_cap))
+        << procs[i]->name() << " runs more gRPC pool threads than their cap " << pool_cap << ": "
+        << last[i].thread_names;
+    EXPECT_LE(last[i].own(), warm[i].own())
+        << procs[i]->name() << " runs more threads (outside gRPC's pools) than after warm-up: " << warm[i].thread_names << " after warm-up, "
         << last[i].thread_names << " at the end";
   }
 }

@@ -12,6 +12,6 @@ target_link_libraries(grace-fake-openai PRIVATE grace_fake_openai)
 grace_add_test(llm_service_test SOURCES llm_service_test.cc
                LIBS grace_llm_service grace_fake_openai grace_data)
 grace_add_test(llm_process_test SOURCES llm_process_test.cc
-               LIBS grace_api_convert grace_data grace_fake_openai grace_proto ${HIREDIS_LIBRARY})
+               LIBS grace_api_convert grace_clients grace_data grace_fake_openai grace_proto ${HIREDIS_LIBRARY})
 target_include_directories(llm_process_test PRIVATE ${HIREDIS_INCLUDE_DIR})
 add_dependencies(llm_process_test grace-llm)

@@ -15,6 +15,7 @@
 #include "common/data/twin.h"
 #include "grace/v1/llm.grpc.pb.h"
 #include "tests/services/llm/fake_openai_server.h"
+#include "tools/grace/client/process.h"
 #include "tests/services/llm/process_util.h"
 
 namespace grace::testing {
@@ -34,14 +35,7 @@ std::unique_ptr<grace::v1::LlmService::Stub> Connect(int port) {
 }
 
 // The threads of a process (/proc/PID/status), -1 when unreadable.
-int ThreadCount(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind("Threads:", 0) == 0) return std::stoi(line.substr(8));
-  }
-  return -1;
-}
+using client::ThreadCount;
 
 template <typename Pred>
 bool WaitFor(Pred pred, std::chrono::milliseconds limit) {
