@@ -90,6 +90,13 @@ std::string_view PoleWord(core::Category category, int pole) {
   return pole > 0 ? spec.positive : spec.negative;
 }
 
+// Explain and Whatif need a model trained with explanations (GRACE, not AE).
+Status RequireExplanations(const ml::GraceModel& model, const std::string& why) {
+  if (model.has_explanations()) return Status::Ok();
+  return FailedPrecondition("the loaded autoencoder model " + model.model_id() + " (variant " +
+                            model.metadata().value("variant", std::string("?")) + ") " + why);
+}
+
 }  // namespace
 
 Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest& request,
@@ -117,11 +124,8 @@ Status CorrectBatch(const ml::GraceModel& model, const grace::v1::CorrectRequest
 
 Status ExplainBatch(const ml::GraceModel& model, const grace::v1::ExplainRequest& request,
                     grace::v1::ExplainResponse* response) {
-  if (!model.has_explanations()) {
-    return FailedPrecondition("the loaded autoencoder model " + model.model_id() + " (variant " +
-                              model.metadata().value("variant", std::string("?")) +
-                              ") has no explanation head; serve a GRACE artifact to generate explanations");
-  }
+  GRACE_RETURN_IF_ERROR(
+      RequireExplanations(model, "has no explanation head; serve a GRACE artifact to generate explanations"));
   const int n = request.items_size();
   Eigen::MatrixXf scores(n, model.slot_count());
   std::vector<std::vector<core::Action>> actions(n);
@@ -154,11 +158,8 @@ Status ExplainBatch(const ml::GraceModel& model, const grace::v1::ExplainRequest
 
 Status WhatifBatch(const ml::GraceModel& model, const grace::v1::WhatifRequest& request,
                    grace::v1::WhatifResponse* response) {
-  if (!model.has_explanations()) {
-    return FailedPrecondition("the loaded autoencoder model " + model.model_id() + " (variant " +
-                              model.metadata().value("variant", std::string("?")) +
-                              ") takes no explanation, so no question changes its scores; serve a GRACE artifact");
-  }
+  GRACE_RETURN_IF_ERROR(
+      RequireExplanations(model, "takes no explanation, so no question changes its scores; serve a GRACE artifact"));
   const int n = request.items_size();
   Eigen::MatrixXf scores, labels;
   std::vector<std::vector<core::Action>> actions;

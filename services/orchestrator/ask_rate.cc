@@ -114,14 +114,21 @@ void AskRate::State::Learned(const std::string& model_id, const StatusOr<std::ve
   if (threshold) {
     spdlog::info("--ask-rate {}: gate model {} asks at p_uncertain >= {:.4f} (its out-of-fold distribution)", rate,
                  model_id, *threshold);
-    if (threshold_gauge != nullptr) threshold_gauge->Add({{"gate_model", model_id}}).Set(*threshold);
   } else {
     spdlog::warn("--ask-rate {}: gate model {} has no usable out-of-fold distribution ({}); its scenes follow the "
                  "gate's label (retrain the gate artifact to get calibration.oof_p_uncertain_quantiles)",
                  rate, model_id, quantiles.ok() ? "bad quantiles" : quantiles.status().message());
   }
   std::lock_guard<std::mutex> lock(mu);
+  // The ids come from the gate's answers: a gate that reloads forever, or a
+  // peer sending made-up ids, must not grow the table or the gauge's labels.
+  if (thresholds.count(model_id) == 0 && thresholds.size() >= kMaxGateModels) {
+    const auto dropped = thresholds.begin();
+    if (threshold_gauge != nullptr) threshold_gauge->Remove(&threshold_gauge->Add({{"gate_model", dropped->first}}));
+    thresholds.erase(dropped);
+  }
   thresholds[model_id] = threshold;
+  if (threshold && threshold_gauge != nullptr) threshold_gauge->Add({{"gate_model", model_id}}).Set(*threshold);
 }
 
 }  // namespace grace::services::orchestrator

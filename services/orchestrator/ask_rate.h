@@ -60,6 +60,9 @@ class AskRate {
  private:
   // Shared with the GetModelInfo callback, which may outlive this object
   // while the backends drain at shutdown.
+  // Gate models whose threshold is kept (a served model and the ones before
+  // a few reloads); a model dropped is asked for again if it answers again.
+  static constexpr size_t kMaxGateModels = 8;
   struct State {
     double rate = 0;
     std::mutex mu;
