@@ -13,6 +13,8 @@
 #include <string>
 #include <utility>
 
+#include <malloc.h>
+
 #include <prometheus/counter.h>
 #include <prometheus/family.h>
 #include <spdlog/spdlog.h>
@@ -51,6 +53,13 @@ class Reloadable {
   // (if any) stays.
   Status Load() {
     std::lock_guard<std::mutex> reload_lock(reload_mu_);  // one reload at a time
+    // Parsing an artifact (a JSON document of ~400 KB for the autoencoder)
+    // peaks at several times its size; glibc keeps those freed pages, so
+    // without a trim every SIGHUP left a serving process ~1 MB larger (the
+    // soak test's RSS check saw it). Runs after the load, good or bad.
+    struct TrimAfterLoad {
+      ~TrimAfterLoad() { malloc_trim(0); }
+    } trim_after_load;
     // A loader must return a Status; this backstop keeps any exception it
     // lets through (a parser's type_error, bad_alloc) from killing a serving
     // process on SIGHUP.

@@ -315,7 +315,8 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
            << " after warm-up, " << Mb(last[i].rss) << " at the end (" << std::showpos
            << (warm[i].rss ? 100.0 * (last[i].rss - warm[i].rss) / warm[i].rss : 0) << std::noshowpos
            << "%); fds " << idle[i].fds << " / " << warm[i].fds << " / " << last[i].fds << "; threads "
-           << idle[i].threads << " / " << warm[i].threads << " / " << last[i].threads << "\n";
+           << idle[i].threads << " / " << warm[i].threads << " / " << last[i].threads << " (gRPC pools " << idle[i].pooled
+           << " / " << warm[i].pooled << " / " << last[i].pooled << ")\n";
   }
   std::cout << report.str();
   {
@@ -327,6 +328,9 @@ TEST(Soak, MixedLoadWithReloadFailsNoValidCallAndReturnsToBaseline) {
   for (size_t i = 0; i < procs.size(); ++i) {
     EXPECT_TRUE(procs[i]->Running()) << procs[i]->name() << " died; log " << procs[i]->log_file() << ":\n"
                                      << client::TailOfFile(procs[i]->log_file());
+    // The reload half way is part of the check: CI once saw the autoencoder
+    // end 5.2% up, the parse's freed pages kept by glibc after SIGHUP
+    // (Reloadable now trims after a load).
     EXPECT_LE(last[i].rss, warm[i].rss * 105 / 100) << procs[i]->name() << " grew more than 5% after warm-up";
     EXPECT_LE(last[i].fds, warm[i].fds) << procs[i]->name() << " holds more file descriptors than after warm-up";
     EXPECT_LE(last[i].pooled, std::max(warm[i].pooled, pool_cap))
