@@ -18,6 +18,7 @@
 #include "grace/v1/orchestrator.grpc.pb.h"
 #include "tools/grace/client/artifacts.h"
 #include "tools/grace/client/cli_flags.h"
+#include "tools/grace/client/cpu_affinity.h"
 #include "tools/grace/client/load_generator.h"
 #include "tools/grace/client/overload.h"
 #include "tools/grace/client/process.h"
@@ -31,7 +32,7 @@ namespace {
 using nlohmann::json;
 
 struct BenchArgs {
-  std::string orchestrator, mode = "unary", in, json_out;
+  std::string orchestrator, mode = "unary", in, json_out, client_cpus;
   double duration_s = 5, warmup_s = 1, overload_factor = 2;
   int concurrency = 16, runs = 3, batch_size = 100, stream_window = 16, connections = 2, deadline_ms = 2000,
       scenes = 200;
@@ -131,6 +132,16 @@ Status RunBenchCommand(const BenchArgs& a) {
     std::this_thread::sleep_for(std::chrono::seconds(1));
     report["rss_mb_idle"] = RssJson(*stack);
     report["data"] = data.description;
+  }
+  if (!a.stack_args.service_cpus.empty()) report["service_cpus"] = a.stack_args.service_cpus;
+  if (!a.client_cpus.empty()) {
+    // After the stack is up (its services were given their own CPUs) and
+    // before any load thread starts, so every thread of the generator
+    // inherits the binding.
+    GRACE_ASSIGN_OR_RETURN(const std::vector<int> cpus, client::ParseCpuList(a.client_cpus, "--client-cpus"));
+    GRACE_RETURN_IF_ERROR(client::PinThisProcess(cpus));
+    report["client_cpus"] = client::CpuListText(cpus);
+    std::cerr << "load generator bound to CPUs " << client::CpuListText(cpus) << "\n";
   }
   GRACE_ASSIGN_OR_RETURN(const auto pool, BenchPool(a, stack ? &data : nullptr));
   std::cerr << "warming the LLM cache with " << pool.size() << " scenes\n";
@@ -237,6 +248,9 @@ void RegisterBench(CLI::App& root) {
   cmd->add_flag("--explained", a->explained,
                 "Every scene carries an explanation (labels): uncertain scenes take the corrected route "
                 "(with --orchestrator-arg=--ask-rate=1, every scene does)");
+  cmd->add_option("--client-cpus", a->client_cpus,
+                  "CPUs the load generator runs on, e.g. 1 (with --stack --service-cpus 0: services and client "
+                  "apart, as on separate machines; default: all)");
   cmd->add_flag("--json", a->json, "Print the report as JSON");
   cmd->add_option("--json-out", a->json_out, "Also write the JSON report here");
   cmd->add_flag("--stack", a->stack,

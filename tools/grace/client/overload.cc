@@ -143,12 +143,13 @@ StatusOr<OverloadReport> RunOverload(const OverloadOptions& o) {
   if (o.factor <= 0 || o.factor > 10) return InvalidArgument("overload: --overload-factor must be in (0, 10]");
   OverloadReport report;
   report.options = o;
-  // Unloaded: one call at a time.
+  // Unloaded: one call at a time, the median of as many runs as the
+  // overload gets (one run's p99 is a handful of calls: a single preempted
+  // call on a shared machine moved it 5x).
   LoadOptions unloaded = o.load;
   unloaded.mode = "unary";
   unloaded.concurrency = 1;
   unloaded.connections = 1;
-  unloaded.runs = 1;
   GRACE_ASSIGN_OR_RETURN(const LoadReport idle, RunLoad(unloaded));
   report.unloaded_p50_ms = idle.median.p50_ms;
   report.unloaded_p99_ms = idle.median.p99_ms;

@@ -2,6 +2,7 @@
 
 #include <arpa/inet.h>
 #include <fcntl.h>
+#include <sched.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <sys/time.h>
@@ -29,8 +30,12 @@ using Clock = std::chrono::steady_clock;
 
 // fork + exec with output to log_file. In the child only async-signal-safe
 // calls happen between fork and exec.
-StatusOr<pid_t> Spawn(const std::vector<std::string>& argv, const std::string& log_file, bool detach) {
+StatusOr<pid_t> Spawn(const std::vector<std::string>& argv, const std::string& log_file, bool detach,
+                      const std::vector<int>& cpus) {
   if (argv.empty()) return InvalidArgument("empty command");
+  cpu_set_t cpu_set;  // built here: the child only makes the system call
+  CPU_ZERO(&cpu_set);
+  for (int cpu : cpus) CPU_SET(cpu, &cpu_set);
   std::vector<char*> cargv;
   for (const auto& a : argv) cargv.push_back(const_cast<char*>(a.c_str()));
   cargv.push_back(nullptr);
@@ -66,6 +71,11 @@ StatusOr<pid_t> Spawn(const std::vector<std::string>& argv, const std::string& l
     if (log_fd >= 0) {
       dup2(log_fd, STDOUT_FILENO);
       dup2(log_fd, STDERR_FILENO);
+    }
+    if (!cpus.empty() && sched_setaffinity(0, sizeof cpu_set, &cpu_set) != 0) {
+      const char msg[] = "cannot bind to the CPUs asked for\n";
+      (void)!write(STDERR_FILENO, msg, sizeof msg - 1);
+      _exit(127);
     }
     int devnull = ::open("/dev/null", O_RDONLY);
     if (devnull >= 0) dup2(devnull, STDIN_FILENO);
@@ -104,7 +114,7 @@ StatusOr<std::unique_ptr<ServiceProcess>> ServiceProcess::Start(ProcessSpec spec
   argv.insert(argv.end(), spec.args.begin(), spec.args.end());
   argv.push_back("--port-file");
   argv.push_back(spec.port_file);
-  GRACE_ASSIGN_OR_RETURN(const pid_t pid, Spawn(argv, spec.log_file, spec.detach));
+  GRACE_ASSIGN_OR_RETURN(const pid_t pid, Spawn(argv, spec.log_file, spec.detach, spec.cpus));
   auto proc = std::unique_ptr<ServiceProcess>(new ServiceProcess(spec.name, pid, 0, 0, true));
   proc->log_file_ = spec.log_file;
   const auto deadline = Clock::now() + spec.ready_timeout;
@@ -197,7 +207,7 @@ void ServiceProcess::Kill() {
 }
 
 StatusOr<int> RunCommand(const std::vector<std::string>& argv, const std::string& log_file) {
-  GRACE_ASSIGN_OR_RETURN(const pid_t pid, Spawn(argv, log_file, false));
+  GRACE_ASSIGN_OR_RETURN(const pid_t pid, Spawn(argv, log_file, false, {}));
   int status = 0;
   while (waitpid(pid, &status, 0) < 0) {
     if (errno != EINTR) return Internal("waitpid failed");

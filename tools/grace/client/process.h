@@ -30,6 +30,9 @@ struct ProcessSpec {
   // certificate; health needs no token).
   rpc::ChannelSecurityOptions health_security{};
   std::chrono::milliseconds ready_timeout{60000};
+  // CPUs the process (and every thread it starts) may run on; empty: those
+  // of the launcher (client/cpu_affinity.h says why a bench sets them).
+  std::vector<int> cpus;
 };
 
 class ServiceProcess {

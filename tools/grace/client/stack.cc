@@ -71,6 +71,7 @@ StatusOr<std::unique_ptr<ServiceProcess>> StartOne(const StackOptions& o, const 
   spec.log_file = (fs::path(o.work_dir) / (name + ".log")).string();
   spec.detach = o.detach;
   spec.ready_timeout = o.ready_timeout;
+  spec.cpus = o.cpus;
   spdlog::debug("starting {}: {} {}", name, spec.binary, fmt::join(spec.args, " "));
   return ServiceProcess::Start(std::move(spec));
 }

@@ -43,6 +43,7 @@ struct StackOptions {
   // checks DIR/tokens.txt, and the orchestrator presents its certificate to
   // the backends (which grant that name only `internal`).
   std::string credentials_dir;
+  std::vector<int> cpus;  // every service's CPUs (ProcessSpec::cpus); empty: all
 };
 
 class Stack {

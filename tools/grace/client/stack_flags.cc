@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "common/security/stack_credentials.h"
+#include "tools/grace/client/cpu_affinity.h"
 
 namespace grace::client {
 
@@ -35,6 +36,8 @@ void AddStackFlags(CLI::App* cmd, StackFlags& a) {
   cmd->add_flag("--tls", a.tls,
                 "Mutual TLS on every hop and bearer tokens for clients: certificates and tokens are made in "
                 "--certs-dir (kept when already there)");
+  cmd->add_option("--service-cpus", a.service_cpus,
+                  "CPUs the services run on, e.g. 0 or 0-1 (default: all; a bench sets it apart from --client-cpus)");
   cmd->add_option("--certs-dir", a.certs_dir, "Where --tls keeps the CA, certificates and tokens (default DIR/certs)");
 }
 
@@ -86,6 +89,10 @@ StatusOr<std::unique_ptr<Stack>> BringUp(const StackFlags& a, DataChoice* data_o
   o.fixed_ports = a.fixed_ports;
   o.detach = a.detach;
   o.log_level = a.log_level;
+  if (!a.service_cpus.empty()) {
+    GRACE_ASSIGN_OR_RETURN(o.cpus, ParseCpuList(a.service_cpus, "--service-cpus"));
+    std::cerr << "services bound to CPUs " << CpuListText(o.cpus) << "\n";
+  }
   if (a.tls) {
     security::StackCredentialOptions credentials;
     credentials.dir = a.certs_dir.empty() ? dir + "/certs" : fs::absolute(a.certs_dir).string();

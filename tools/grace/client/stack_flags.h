@@ -17,7 +17,7 @@ namespace grace::client {
 
 struct StackFlags {
   std::string dir = "grace-stack", data, gate_model, autoencoder_model, llm_backend = "auto", sim_preset = "flan-t5-xxl",
-              replay, cache_l2, bin_dir, log_level = "warn", certs_dir;
+              replay, cache_l2, bin_dir, log_level = "warn", certs_dir, service_cpus;
   std::vector<std::string> llm_args, orchestrator_args;
   int replicas = 1;
   bool fixed_ports = false, detach = false, train_cv = false, tls = false;
