@@ -41,6 +41,14 @@ class CallContext {
   Clock::time_point deadline() const { return deadline_; }
   bool cancelled() const { return cancelled_ && cancelled_->load(std::memory_order_relaxed); }
   bool expired() const { return has_deadline() && Clock::now() >= deadline_; }
+  // Whether work that just failed may have failed because this call ran out
+  // of time: cancelled, or within kDeadlineSlack of the deadline. A timer
+  // set from remaining() (curl's transfer timeout) can fire a few ms before
+  // the deadline itself: a single-flight leader whose HTTP attempt "timed
+  // out at the call's deadline" at 245 of 250 ms was not yet expired(), and
+  // its waiters were handed its timeout instead of asking again.
+  bool OutOfTime() const { return cancelled() || (has_deadline() && Clock::now() + kDeadlineSlack >= deadline_); }
+  static constexpr std::chrono::milliseconds kDeadlineSlack{20};
   // Time left before the deadline, never negative; max() without one.
   // Rounded up, so that a timeout of remaining() ends at or after the
   // deadline, never just before it.

@@ -8,12 +8,10 @@
 #include <sqlite3.h>
 
 #include <chrono>
-#include <filesystem>
 #include <mutex>
 
-#include <spdlog/spdlog.h>
-
 #include "common/llm/l2_cache.h"
+#include "common/store/sqlite_db.h"
 
 namespace grace::llm {
 namespace {
@@ -24,71 +22,45 @@ constexpr auto kLockWait = std::chrono::milliseconds(100);
 
 class SqliteCache final : public L2Cache {
  public:
-  explicit SqliteCache(std::string path) : path_(std::move(path)) {}
+  explicit SqliteCache(std::string path)
+      : db_(std::move(path), "L2 cache", "is it a grace SQLite cache file? move it away or pick another --cache-l2") {}
   ~SqliteCache() override {
     sqlite3_finalize(get_);
     sqlite3_finalize(put_);
-    if (db_) sqlite3_close_v2(db_);
   }
 
   Status Open() {
-    std::error_code ec;
-    const auto parent = std::filesystem::path(path_).parent_path();
-    if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-    if (sqlite3_open_v2(path_.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
-                        nullptr) != SQLITE_OK) {
-      return Problem("cannot open");
-    }
-    sqlite3_busy_timeout(db_, 5000);
-    // The first statement that reads the file finds out whether it is a
-    // database at all ("file is not a database").
-    GRACE_RETURN_IF_ERROR(Exec("PRAGMA journal_mode=WAL"));
-    GRACE_RETURN_IF_ERROR(Exec("PRAGMA synchronous=NORMAL"));
-    GRACE_RETURN_IF_ERROR(Exec(
-        "CREATE TABLE IF NOT EXISTS grace_meta(name TEXT PRIMARY KEY, value TEXT NOT NULL);"
+    GRACE_RETURN_IF_ERROR(db_.Open(
         "CREATE TABLE IF NOT EXISTS topk(key TEXT PRIMARY KEY, model_id TEXT NOT NULL, template TEXT NOT NULL,"
-        " k INTEGER NOT NULL, prompt TEXT NOT NULL, topk TEXT NOT NULL, created_unix_ms INTEGER NOT NULL);"
-        "INSERT OR IGNORE INTO grace_meta VALUES('schema_version','" +
-        std::to_string(kSchemaVersion) + "');"));
-    sqlite3_stmt* v = nullptr;
-    if (sqlite3_prepare_v2(db_, "SELECT value FROM grace_meta WHERE name='schema_version'", -1, &v, nullptr) !=
-        SQLITE_OK) {
-      return Problem("cannot read the schema version of");
-    }
-    std::string version;
-    if (sqlite3_step(v) == SQLITE_ROW) version = reinterpret_cast<const char*>(sqlite3_column_text(v, 0));
-    sqlite3_finalize(v);
-    if (version != std::to_string(kSchemaVersion)) {
-      return FailedPrecondition("L2 cache " + path_ + " has schema version '" + version + "', this build uses " +
-                                std::to_string(kSchemaVersion) + "; export it with an older build or delete it");
-    }
-    if (sqlite3_prepare_v2(db_, "SELECT topk FROM topk WHERE key=?", -1, &get_, nullptr) != SQLITE_OK ||
-        sqlite3_prepare_v2(db_,
+        " k INTEGER NOT NULL, prompt TEXT NOT NULL, topk TEXT NOT NULL, created_unix_ms INTEGER NOT NULL);",
+        kSchemaVersion));
+    if (sqlite3_prepare_v2(db_.db(), "SELECT topk FROM topk WHERE key=?", -1, &get_, nullptr) != SQLITE_OK ||
+        sqlite3_prepare_v2(db_.db(),
                            "INSERT OR REPLACE INTO topk(key,model_id,template,k,prompt,topk,created_unix_ms)"
                            " VALUES(?,?,?,?,?,?,?)",
                            -1, &put_, nullptr) != SQLITE_OK) {
-      return Problem("cannot prepare statements on");
+      return db_.Error("preparing statements");
     }
-    // Opening may wait for a lock (5 s above); serving may not.
-    sqlite3_busy_timeout(db_, kBusyMs);
+    // Opening may wait for a lock (5 s); serving may not.
+    db_.SetBusyTimeout(kBusyMs);
     return Status::Ok();
   }
 
   std::string_view kind() const override { return "sqlite"; }
-  std::string location() const override { return path_; }
+  std::string location() const override { return db_.path(); }
 
   StatusOr<std::optional<TopK>> Get(const CacheKey& key) override {
     const std::string hex = key.Hex();
-    std::unique_lock lock(mu_, kLockWait);
+    std::unique_lock lock(db_.mu(), kLockWait);
     if (!lock.owns_lock()) return Busy();
     sqlite3_reset(get_);
     sqlite3_bind_text(get_, 1, hex.data(), static_cast<int>(hex.size()), SQLITE_TRANSIENT);
     const int rc = sqlite3_step(get_);
     if (rc == SQLITE_DONE) return std::optional<TopK>();
-    if (rc != SQLITE_ROW) return Unavailable("L2 cache " + path_ + ": " + sqlite3_errmsg(db_));
+    if (rc != SQLITE_ROW) return db_.Error("reading");
     std::string_view json(reinterpret_cast<const char*>(sqlite3_column_text(get_, 0)),
                           static_cast<size_t>(sqlite3_column_bytes(get_, 0)));
-    auto topk = ParseTopK(json, path_ + " key " + hex);
+    auto topk = ParseTopK(json, db_.path() + " key " + hex);
     sqlite3_reset(get_);
     GRACE_ASSIGN_OR_RETURN(TopK parsed, std::move(topk));
     return std::optional<TopK>(std::move(parsed));
@@ -97,7 +69,7 @@ class SqliteCache final : public L2Cache {
   Status Put(const CacheKey& key, const CacheRecord& r) override {
     const std::string hex = key.Hex();
     const std::string topk = SerializeTopK(r.topk);
-    std::unique_lock lock(mu_, kLockWait);
+    std::unique_lock lock(db_.mu(), kLockWait);
     if (!lock.owns_lock()) return Busy();
     sqlite3_reset(put_);
     sqlite3_bind_text(put_, 1, hex.data(), static_cast<int>(hex.size()), SQLITE_TRANSIENT);
@@ -109,15 +81,15 @@ class SqliteCache final : public L2Cache {
     sqlite3_bind_int64(put_, 7, r.created_unix_ms);
     const int rc = sqlite3_step(put_);
     sqlite3_reset(put_);
-    if (rc != SQLITE_DONE) return Unavailable("L2 cache " + path_ + ": writing: " + sqlite3_errmsg(db_));
+    if (rc != SQLITE_DONE) return db_.Error("writing");
     return Status::Ok();
   }
 
   StatusOr<int64_t> Count() override {
-    std::lock_guard lock(mu_);
+    std::lock_guard lock(db_.mu());
     sqlite3_stmt* s = nullptr;
-    if (sqlite3_prepare_v2(db_, "SELECT count(*) FROM topk", -1, &s, nullptr) != SQLITE_OK) {
-      return Unavailable("L2 cache " + path_ + ": " + sqlite3_errmsg(db_));
+    if (sqlite3_prepare_v2(db_.db(), "SELECT count(*) FROM topk", -1, &s, nullptr) != SQLITE_OK) {
+      return db_.Error("counting");
     }
     int64_t n = 0;
     if (sqlite3_step(s) == SQLITE_ROW) n = sqlite3_column_int64(s, 0);
@@ -126,11 +98,11 @@ class SqliteCache final : public L2Cache {
   }
 
   Status ForEach(const std::function<Status(const CacheRecord&)>& fn) override {
-    std::lock_guard lock(mu_);
+    std::lock_guard lock(db_.mu());
     sqlite3_stmt* s = nullptr;
-    if (sqlite3_prepare_v2(db_, "SELECT key,model_id,template,k,prompt,topk,created_unix_ms FROM topk ORDER BY key",
+    if (sqlite3_prepare_v2(db_.db(), "SELECT key,model_id,template,k,prompt,topk,created_unix_ms FROM topk ORDER BY key",
                            -1, &s, nullptr) != SQLITE_OK) {
-      return Unavailable("L2 cache " + path_ + ": " + sqlite3_errmsg(db_));
+      return db_.Error("listing");
     }
     Status status;
     while (status.ok() && sqlite3_step(s) == SQLITE_ROW) {
@@ -143,7 +115,7 @@ class SqliteCache final : public L2Cache {
       r.template_key = text(2);
       r.k = sqlite3_column_int(s, 3);
       r.prompt = text(4);
-      auto topk = ParseTopK(text(5), path_ + " key " + text(0));
+      auto topk = ParseTopK(text(5), db_.path() + " key " + text(0));
       if (!topk.ok()) {
         status = topk.status();
         break;
@@ -158,30 +130,12 @@ class SqliteCache final : public L2Cache {
 
  private:
   Status Busy() const {
-    return Unavailable("L2 cache " + path_ + ": busy (another call has held it for " +
+    return Unavailable("L2 cache " + db_.path() + ": busy (another call has held it for " +
                        std::to_string(kLockWait.count()) + " ms; is the file locked by another process?)");
   }
-  Status Problem(std::string_view what) {
-    return FailedPrecondition("L2 cache: " + std::string(what) + " " + path_ + ": " +
-                              (db_ ? sqlite3_errmsg(db_) : "out of memory") +
-                              " (is it a grace SQLite cache file? move it away or pick another --cache-l2)");
-  }
-  Status Exec(const std::string& sql) {
-    char* err = nullptr;
-    if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
-      std::string m = err ? err : sqlite3_errmsg(db_);
-      sqlite3_free(err);
-      return FailedPrecondition("L2 cache " + path_ + " is not usable: " + m +
-                                " (is it a grace SQLite cache file? move it away or pick another --cache-l2)");
-    }
-    return Status::Ok();
-  }
-
-  std::string path_;
-  sqlite3* db_ = nullptr;
+  store::SqliteDb db_;
   sqlite3_stmt* get_ = nullptr;
   sqlite3_stmt* put_ = nullptr;
-  std::timed_mutex mu_;
 };
 
 }  // namespace

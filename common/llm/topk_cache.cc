@@ -114,7 +114,7 @@ StatusOr<CachedAnswer> TopKCache::GetOrCompute(const CacheSubject& subject, cons
       std::lock_guard lock(flights_mu_);
       flights_.erase(key);
     }
-    promise.set_value({result, !result.ok() && (call.cancelled() || call.expired())});
+    promise.set_value({result, !result.ok() && call.OutOfTime()});
     return result;
   }
 }

@@ -26,20 +26,24 @@ class SqliteDb {
   // has another schema version.
   Status Open(const std::string& schema_sql, int schema_version);
   Status Exec(const std::string& sql);
+  // How long a statement waits for another connection's lock (Open waits up
+  // to 5 s; a serving tier may want far less, so a locked file fails fast).
+  void SetBusyTimeout(int ms) { sqlite3_busy_timeout(db_, ms); }
   // UNAVAILABLE "<what> <path>: <doing>: <sqlite message>".
   Status Error(std::string_view doing) const;
 
   sqlite3* db() const { return db_; }
   const std::string& path() const { return path_; }
-  // Guards the connection's prepared statements.
-  std::mutex& mu() { return mu_; }
+  // Guards the connection's prepared statements; timed, so a caller can
+  // give up instead of queueing behind a statement stuck on a lock.
+  std::timed_mutex& mu() { return mu_; }
 
  private:
   Status Problem(std::string_view what) const;
 
   std::string path_, what_, hint_;
   sqlite3* db_ = nullptr;
-  std::mutex mu_;
+  std::timed_mutex mu_;
 };
 
 }  // namespace grace::store

@@ -175,6 +175,40 @@ TEST(TopKCacheTest, ConcurrentMissesShareOneCall) {
   EXPECT_EQ(c.coalesced + c.hits_l1, 99);
 }
 
+// A leader whose backend attempt times out a few ms before its own deadline
+// (curl's timer, set from the time left, fired at 245 of 250 ms) ran out of
+// time all the same: a waiter with time left asks again instead of being
+// handed that timeout (LlmServiceTest.WaitersAskAgainWhenTheAskingCallGivesUp
+// failed now and then this way).
+TEST(TopKCacheTest, LeaderTimingOutJustBeforeItsDeadlineLetsWaitersAskAgain) {
+  TopKCache cache(100, std::chrono::milliseconds(0), nullptr);
+  CacheSubject subject{"m", "t@1", "p", 5};
+  const CacheKey key = subject.Key();
+  const auto leader_call = CallContext::WithTimeout(std::chrono::milliseconds(400));
+  auto times_out_early = [&]() -> StatusOr<TopK> {
+    while (cache.Counters().coalesced == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    std::this_thread::sleep_until(leader_call.deadline() - std::chrono::milliseconds(8));
+    return DeadlineExceeded("backend POST timed out at the call's deadline");
+  };
+  std::atomic<int> waiter_asked{0};
+  auto answers = [&]() -> StatusOr<TopK> {
+    ++waiter_asked;
+    return Answer(0.75);
+  };
+  StatusOr<CachedAnswer> leader = Internal("unset"), waiter = Internal("unset");
+  std::thread lead([&] { leader = cache.GetOrCompute(subject, key, times_out_early, leader_call); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::thread wait([&] {
+    waiter = cache.GetOrCompute(subject, key, answers, CallContext::WithTimeout(std::chrono::seconds(10)));
+  });
+  lead.join();
+  wait.join();
+  EXPECT_EQ(leader.status().code(), StatusCode::kDeadlineExceeded);
+  ASSERT_TRUE(waiter.ok()) << waiter.status().message();
+  EXPECT_EQ(waiter->tier, AnswerTier::kBackend);
+  EXPECT_EQ(waiter_asked.load(), 1);
+}
+
 // A backend call that throws must not break the key: the leader and its
 // waiters get an error, and the next caller asks again (before, the waiters
 // got a broken promise and every later call joined the dead flight).
