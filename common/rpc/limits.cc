@@ -55,7 +55,8 @@ InflightLimiter::Token InflightLimiter::TryAcquire() {
 grpc::Status InflightLimiter::Refusal() const {
   if (draining()) {
     return grpc::Status(grpc::StatusCode::UNAVAILABLE,
-                        "shutting down (SIGTERM): the call was not started; retry, another replica may answer");
+                        std::string(kDrainRefusalPrefix) +
+                            ": the call was not started; retry, another replica may answer");
   }
   return grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
                       "overloaded: " + std::to_string(max_) +

@@ -41,6 +41,11 @@ void ApplyLimits(grpc::ServerBuilder& builder, const ServerLimits& limits);
 // "<field> has N items; at most M per call (--max-batch-items, GRACE_MAX_BATCH_ITEMS)".
 Status CheckBatchItems(int items, int max, std::string_view field);
 
+// How every refusal during a drain begins (server.cc logs those as
+// refusals, not as faults: one warning per refused call flooded the log of
+// every SIGTERM under load).
+inline constexpr std::string_view kDrainRefusalPrefix = "shutting down (SIGTERM)";
+
 // Counts the calls a service is handling; a call that would exceed the limit
 // is refused at once rather than queued (a queue that grows under overload
 // only turns every answer late).

@@ -67,14 +67,17 @@ class RpcMetricsInterceptor : public grpc::experimental::Interceptor {
   }
 
   // Faults of the service or its backends are warnings; the caller's own
-  // mistakes, refusals, cancellations and deadlines, and answered calls,
-  // are debug lines (a client that sends bad input would otherwise fill the
-  // log).
+  // mistakes, refusals (overload, a drain), cancellations and deadlines,
+  // and answered calls, are debug lines (a client that sends bad input
+  // would otherwise fill the log; the drain logs once that it started).
   void LogCall(const grpc::Status& status, double seconds) const {
     const auto code = status.error_code();
-    const bool fault = code == grpc::StatusCode::UNKNOWN || code == grpc::StatusCode::INTERNAL ||
-                       code == grpc::StatusCode::DATA_LOSS || code == grpc::StatusCode::UNAVAILABLE ||
-                       code == grpc::StatusCode::FAILED_PRECONDITION || code == grpc::StatusCode::UNIMPLEMENTED;
+    const bool drain_refusal =
+        code == grpc::StatusCode::UNAVAILABLE && std::string_view(status.error_message()).starts_with(kDrainRefusalPrefix);
+    const bool fault = !drain_refusal && (code == grpc::StatusCode::UNKNOWN || code == grpc::StatusCode::INTERNAL ||
+                                          code == grpc::StatusCode::DATA_LOSS || code == grpc::StatusCode::UNAVAILABLE ||
+                                          code == grpc::StatusCode::FAILED_PRECONDITION ||
+                                          code == grpc::StatusCode::UNIMPLEMENTED);
     const auto level = fault ? spdlog::level::warn : spdlog::level::debug;
     if (!spdlog::should_log(level)) return;
     const ScopedRequestId mark(request_id_);

@@ -304,6 +304,14 @@ TEST(Shutdown, SigtermUnderLoadAnswersOrRefusesAndCancelsNoCallItStarted) {
   for (const auto& u : unexpected) all += "\n  " + u;
   EXPECT_TRUE(unexpected.empty()) << unexpected.size() << " calls neither answered nor UNAVAILABLE:" << all
                                   << "\ncodes " << codes;
+  // A refusal during the drain is not a fault: the drain says once that it
+  // started, and no refused call adds a warning (each one did).
+  std::ifstream log((*stack)->orchestrator().log_file());
+  int refusal_warnings = 0;
+  for (std::string line; std::getline(log, line);) {
+    if (line.find("shutting down (SIGTERM)") != std::string::npos) ++refusal_warnings;
+  }
+  EXPECT_EQ(refusal_warnings, 0) << "the orchestrator logged a line per call refused during the drain";
 }
 
 TEST(HotReload, SighupSwapsTheGateModelWithoutFailingACall) {
