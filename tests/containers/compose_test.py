@@ -280,8 +280,9 @@ def drain(stack, cli, orch, scenes, work):
     # matched to a handler. Server::Drain now refuses calls with UNAVAILABLE
     # first and shuts down once none arrives (regression test:
     # integration_resilience_test Shutdown.SigtermUnderLoad...). The tolerance
-    # stays, printed, until this container test has been re-run with the fix;
-    # remove it then.
+    # stays, printed: with the fix, 1-2 calls per drain that reach a
+    # connection in the instant of gRPC 1.51's Shutdown still end CANCELLED,
+    # never started (that test allows them too, README "Reliability").
     cancelled = [i for i, r in enumerate(recs) if r.get("error") and r["error"]["code"] == "CANCELLED"]
     if cancelled:
         print(f"NOTE {len(cancelled)} scenes CANCELLED at the orchestrator's SIGTERM instead of drained "
