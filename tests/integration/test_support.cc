@@ -127,6 +127,7 @@ StatusOr<std::unique_ptr<client::Stack>> StartStack(const Fixture& f, const std:
   o.orchestrator_args = spec.orchestrator_args;
   o.gate_replicas = o.llm_replicas = o.autoencoder_replicas = spec.replicas;
   o.log_level = spec.log_level;
+  o.cpus = spec.cpus;
   o.ready_timeout = std::chrono::milliseconds(60000);
   return client::Stack::Start(o);
 }

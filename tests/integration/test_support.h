@@ -45,6 +45,7 @@ struct StackSpec {
   std::vector<std::string> llm_args;           // default: sim backend
   std::vector<std::string> orchestrator_args;  // extra
   std::string log_level = "info";              // every service's --log-level
+  std::vector<int> cpus;                       // every service's CPUs (empty: all)
 };
 StatusOr<std::unique_ptr<client::Stack>> StartStack(const Fixture& f, const std::string& dir, const StackSpec& spec = {});
 
