@@ -39,7 +39,15 @@ if(GRACE_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(GRACE_TSAN)
-  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  # -U__SANITIZE_THREAD__: Debian's libprotobuf was built without TSan, and
+  # protobuf's map_field.h adds two members to MapFieldBase when that macro
+  # is set, so our inlined code and the library disagreed on the layout of
+  # every message with a map field (Scene, Status details): the library's
+  # MapFieldBase::Destruct freed a wrong pointer in Scene::ArenaDtor, which
+  # killed orchestrator_service_test under TSan (tests/sanitizer/
+  # protobuf_map_abi.cc, single-threaded, crashes without this). The macro
+  # only selects header code; the instrumentation does not depend on it.
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -U__SANITIZE_THREAD__)
   add_link_options(-fsanitize=thread)
 endif()
 if(GRACE_FUZZ)

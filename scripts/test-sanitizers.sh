@@ -33,6 +33,11 @@ tsan_ci_tests=(rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_tes
 # whose wall-clock bounds (answer within 300 ms / 600 ms of the deadline)
 # two of its tests miss under TSan on a loaded machine.
 
+# Tests' wall-clock upper bounds are multiplied by this under the sanitizers
+# (tests/common/core/time_scale.h): the same code runs several times slower
+# there, and such a bound would measure the sanitizer, not the code.
+export GRACE_TEST_TIME_SCALE=${GRACE_TEST_TIME_SCALE:-4}
+
 # ctest -L pattern for these binaries and the canary.
 label_pattern() { echo "^($(IFS='|'; echo "$*")|sanitizer_canary)\$"; }
 supp=$repo/tests/sanitizer

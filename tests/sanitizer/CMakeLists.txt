@@ -23,4 +23,10 @@ if(GRACE_TSAN)
   # The suite's suppressions stay on: they must not hide a race in project code.
   set_tests_properties(sanitizer_canary_tsan PROPERTIES TIMEOUT 60 LABELS sanitizer_canary
                        ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1:ignore_noninstrumented_modules=1:suppressions=${PROJECT_SOURCE_DIR}/tests/sanitizer/tsan.supp")
+  # Not a canary, it must pass; labelled sanitizer_canary so that every TSan
+  # run (which selects that label) includes it.
+  add_executable(sanitizer_protobuf_map_abi protobuf_map_abi.cc)
+  target_link_libraries(sanitizer_protobuf_map_abi PRIVATE grace_proto)
+  add_test(NAME sanitizer_protobuf_map_abi COMMAND sanitizer_protobuf_map_abi)
+  set_tests_properties(sanitizer_protobuf_map_abi PROPERTIES TIMEOUT 60 LABELS sanitizer_canary)
 endif()

@@ -14,6 +14,7 @@
 #include "common/data/twin.h"
 #include "common/llm/backend.h"
 #include "common/llm/prompt.h"
+#include "tests/common/core/time_scale.h"
 #include "tests/services/llm/fake_openai_server.h"
 
 namespace grace::llm {
@@ -151,7 +152,7 @@ TEST_F(OpenAiBackendTest, CallDeadlineBoundsTheAttemptAndStopsRetrying) {
   EXPECT_EQ(r.status().code(), StatusCode::kDeadlineExceeded);
   EXPECT_THAT(r.status().message(), HasSubstr("at the call's deadline"));
   EXPECT_GE(ms, 290);
-  EXPECT_LT(ms, 600);
+  EXPECT_LT(ms, grace::test_time::ScaledMs(600));
   EXPECT_EQ(server_.requests(), 1);
   for (int i = 0; i < 100 && server_.abandoned() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_EQ(server_.abandoned(), 1);
@@ -181,7 +182,7 @@ TEST_F(OpenAiBackendTest, CancelledCallStopsTheTransfer) {
   EXPECT_EQ(server_.requests(), 1);
   for (int i = 0; i < 100 && server_.abandoned() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_EQ(server_.abandoned(), 1);
-  EXPECT_LT(MsSince(returned), 1000);
+  EXPECT_LT(MsSince(returned), grace::test_time::ScaledMs(1000));
 }
 
 // A retry whose backoff would end after the deadline is not made.
@@ -198,7 +199,7 @@ TEST_F(OpenAiBackendTest, NoRetryThatCannotFinishBeforeTheDeadline) {
   EXPECT_EQ(r.status().code(), StatusCode::kResourceExhausted);
   EXPECT_THAT(r.status().message(), HasSubstr("no retry: the call's deadline"));
   EXPECT_EQ(server_.requests(), 1);
-  EXPECT_LT(MsSince(start), 300);
+  EXPECT_LT(MsSince(start), grace::test_time::ScaledMs(300));
 }
 
 TEST_F(OpenAiBackendTest, SlowOnceThenRetrySucceeds) {
