@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # The sanitizer suites (README "Proof of robustness"), run by .ci/run after
 # scripts/test.sh.
-#   bash scripts/test-sanitizers.sh [asan|tsan|all|ci]     (default all)
+#   bash scripts/test-sanitizers.sh [asan|tsan|all|ci|ci-asan|ci-tsan]     (default all)
 # ci: both suites, each on its CI subset below (asan_ci_tests, tsan_ci_tests):
 #     the binaries whose full run under the sanitizer has been seen free of
 #     reports, so that CI stays green and inside its hour (README "Proof of
 #     robustness" says what is left out and why). asan/tsan/all: everything.
+# ci-asan, ci-tsan: one suite on its CI subset.
 # asan: AddressSanitizer + UBSan build in build-asan (GRACE_ASAN_BUILD_DIR),
 #       the whole ctest suite minus the exclusions below.
 # tsan: ThreadSanitizer build in build-tsan (GRACE_TSAN_BUILD_DIR) of only
@@ -20,13 +21,16 @@
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 what=${1:-all}
-case "$what" in asan|tsan|all|ci) ;; *) echo "usage: $0 [asan|tsan|all|ci]" >&2; exit 2 ;; esac
+case "$what" in asan|tsan|all|ci|ci-asan|ci-tsan) ;; *) echo "usage: $0 [asan|tsan|all|ci|ci-asan|ci-tsan]" >&2; exit 2 ;; esac
 scope=full
-[ "$what" = ci ] && scope=ci
+case "$what" in ci*) scope=ci ;; esac
 
 # The CI subsets, by test binary (see the usage above). Grow them as full
 # runs of more binaries come out clean.
-asan_ci_tests=(core_test rpc_test)
+asan_ci_tests=(core_test rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_prompt_test
+  llm_prompt_key_memo_test llm_labeller_test llm_redis_cache_test llm_openai_backend_test llm_cache_key_test
+  api_test api_convert_test data_csv_test data_test security_test security_redaction_test memory_test
+  store_spec_test)
 tsan_ci_tests=(rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_redis_cache_test
   llm_prompt_key_memo_test llm_labeller_test llm_prompt_test)
 # Not yet in it although it leaves no TSan report: llm_openai_backend_test,
@@ -147,6 +151,6 @@ run_tsan() {
 }
 
 status=0
-if [ "$what" = asan ] || [ "$what" = all ] || [ "$what" = ci ]; then run_asan || status=1; fi
-if [ "$what" = tsan ] || [ "$what" = all ] || [ "$what" = ci ]; then run_tsan || status=1; fi
+case "$what" in asan|all|ci|ci-asan) run_asan || status=1 ;; esac
+case "$what" in tsan|all|ci|ci-tsan) run_tsan || status=1 ;; esac
 exit $status

@@ -217,7 +217,10 @@ TEST(TopKCacheTest, NonProbabilityAnswersAreRefusedNotCached) {
   ASSERT_TRUE(l2.ok());
   TopKCache cache(100, std::chrono::milliseconds(0), std::move(*l2));
   for (double bad : {750.0, std::nan("")}) {
-    CacheSubject subject{"m", "t@1", "p" + std::to_string(bad), 5};
+    // The subject holds views: the prompt must outlive it (a temporary here
+    // was a stack-use-after-scope that ASan found).
+    const std::string prompt = "p" + std::to_string(bad);
+    CacheSubject subject{"m", "t@1", prompt, 5};
     const CacheKey key = subject.Key();
     int calls = 0;
     auto compute = [&]() -> StatusOr<TopK> {
@@ -258,7 +261,8 @@ TEST(TopKCacheTest, SqliteLockedElsewhereDoesNotStallCalls) {
   for (int t = 0; t < 8; ++t) {
     threads.emplace_back([&, t] {
       for (int i = 0; i < 25; ++i) {
-        CacheSubject subject{"m", "t@1", "locked " + std::to_string(t * 100 + i), 5};
+        const std::string prompt = "locked " + std::to_string(t * 100 + i);  // outlives the views
+        CacheSubject subject{"m", "t@1", prompt, 5};
         const auto begin = std::chrono::steady_clock::now();
         if (!cache.GetOrCompute(subject, subject.Key(), compute).ok()) ++failed;
         const int64_t ms = std::chrono::duration_cast<std::chrono::milliseconds>(

@@ -178,7 +178,8 @@ TEST(RedisCacheTest, RedisKilledMidRunAndRestartedLosesNoLookup) {
   bool saw_open = false;
   int i = 0;
   auto lookup = [&](bool outage) {
-    CacheSubject subject{"m", "t@1", "p" + std::to_string(i++ % 200), 5};
+    const std::string prompt = "p" + std::to_string(i++ % 200);  // outlives the subject's views
+    CacheSubject subject{"m", "t@1", prompt, 5};
     const auto begin = std::chrono::steady_clock::now();
     auto got = cache.GetOrCompute(subject, subject.Key(), compute);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
