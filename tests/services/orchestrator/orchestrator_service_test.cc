@@ -19,6 +19,7 @@
 #include <prometheus/text_serializer.h>
 
 #include "services/autoencoder/autoencoder_service.h"
+#include "tests/common/core/time_scale.h"
 #include "tests/services/autoencoder/tiny_ae.h"
 #include "tests/services/common/loopback.h"
 #include "tests/services/orchestrator/fakes.h"
@@ -338,14 +339,17 @@ TEST_F(OrchestratorTest, GateAndLlmAreCalledConcurrently) {
   StartOrchestrator();
   AssessResponse warm;
   ASSERT_TRUE(Assess(Request("c0"), &warm).ok());  // connect first
-  gate_.delay_ms = 300;
-  llm_.delay_ms = 300;
+  // Delays and bound grow together under the sanitizers (time_scale.h), so
+  // the test still tells concurrent (about 1 delay) from sequential (2).
+  const int delay_ms = static_cast<int>(grace::test_time::ScaledMs(300));
+  gate_.delay_ms = delay_ms;
+  llm_.delay_ms = delay_ms;
   const auto begin = std::chrono::steady_clock::now();
   AssessResponse resp;
   ASSERT_TRUE(Assess(Request("c1"), &resp).ok());
-  const auto took = std::chrono::steady_clock::now() - begin;
-  EXPECT_GE(took, 300ms);
-  EXPECT_LT(took, 560ms);  // sequential calls would take 600 ms
+  const double took = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
+  EXPECT_GE(took, delay_ms);
+  EXPECT_LT(took, delay_ms * 560.0 / 300.0);  // sequential calls would take 2 x delay_ms
 }
 
 TEST_F(OrchestratorTest, ClientDeadlinePropagatesToTheBackends) {
