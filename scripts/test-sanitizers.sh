@@ -123,11 +123,11 @@ run_tsan() {
   local build=${GRACE_TSAN_BUILD_DIR:-$repo/build-tsan}
   local t0=$SECONDS
   # Only what those tests need (the integration tests depend on the service
-  # binaries and `grace`), and the canary.
+  # binaries and `grace`), the canary and the protobuf header check.
   local tests=("${tsan_tests[@]}")
   [ "$scope" = ci ] && tests=("${tsan_ci_tests[@]}")
   GRACE_BUILD_DIR=$build GRACE_CMAKE_ARGS="-DGRACE_TSAN=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
-    GRACE_BUILD_TARGETS="${tests[*]} sanitizer_canary_race" bash "$repo/scripts/setup.sh" || return 1
+    GRACE_BUILD_TARGETS="${tests[*]} sanitizer_canary_race sanitizer_protobuf_map_abi" bash "$repo/scripts/setup.sh" || return 1
   echo "tsan: build took $((SECONDS - t0)) s"
   local logs=$build/sanitizer-logs
   rm -rf "$logs" && mkdir -p "$logs"
