@@ -30,7 +30,8 @@ case "$what" in ci*) scope=ci ;; esac
 asan_ci_tests=(core_test rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_prompt_test
   llm_prompt_key_memo_test llm_labeller_test llm_redis_cache_test llm_openai_backend_test llm_cache_key_test
   api_test api_convert_test data_csv_test data_test security_test security_redaction_test memory_test
-  store_spec_test)
+  store_spec_test gate_service_test autoencoder_service_test llm_service_test orchestrator_service_test
+  orchestrator_ask_rate_test)
 tsan_ci_tests=(rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_redis_cache_test
   llm_prompt_key_memo_test llm_labeller_test llm_prompt_test)
 # Not yet in it although it leaves no TSan report: llm_openai_backend_test,
