@@ -266,10 +266,11 @@ TwinCalibration CalibrateTwin(const Dataset& twin, const Dataset& real) {
   // The paper's cluster statistics (docs/METHOD.md 1.1).
   const double lv_mean[3] = {-0.59, 0.25, -0.31}, lv_std[3] = {0.41, 0.36, 0.56};
   for (int k = 0; k < 3; ++k) {
+    // Fitted since generator version 4 (kContestedShare in twin_constants.h).
     AddCheck(c, fmt::format("mean log-variance, {}", clusters[k]), c.twin_log_variance.mean[k], lv_mean[k], 0.15,
-             "prediction", "paper section V-B");
+             "fitted", "paper section V-B");
     AddCheck(c, fmt::format("std of log-variance, {}", clusters[k]), c.twin_log_variance.std[k], lv_std[k], 0.15,
-             "prediction", "paper section V-B");
+             "fitted", "paper section V-B");
   }
   const auto presets = SimLlmPresets();
   for (size_t i = 0; i < presets.size() && i < c.llm.size(); ++i) {

@@ -42,6 +42,9 @@ TwinModelParameters TwinParameters() {
   p.p_four_annotators = kShareOfScenesWithFourAnnotators;
   p.disagreement_gain = kDisagreementGain;
   p.disagreement_action_gain = kDisagreementActionGain;
+  p.disagreement_latent_sd = kDisagreementLatentSd;
+  p.contested_share = kContestedShare;
+  p.contested_log_level = kContestedLogLevel;
   p.disagreement_ridge_alpha = kDisagreementRidgeAlpha;
   p.disagreement_log_offset = kDisagreementLogOffset;
   for (auto n : kDisagreementFeatureNamesArray) p.disagreement_features.emplace_back(n);
@@ -101,8 +104,13 @@ StatusOr<Dataset> GenerateTwin(const Dataset& real, const TwinOptions& options) 
                               ? GenerateScene(rng(), id, robot)
                               : ResampleRealScene(real.scenes[UniformBelow(rng, real.scenes.size())], rng, id, robot);
       const int scene_index = static_cast<int>(ds.scenes.size());
-      // Mean-preserving: E[exp(sd z - sd^2 / 2)] = 1, so the mean variance stays calibrated.
-      const double latent = latent_sd * Normal(rng) - latent_sd * latent_sd / 2;
+      // Mean-preserving: E[exp(sd z - sd^2 / 2)] = 1 and the contested
+      // mixture is shifted by the log of its mean, so the mean level stays 1
+      // and the mean variance stays calibrated (kContestedShare).
+      const double z = Normal(rng);
+      const bool contested = Bernoulli(rng, kContestedShare);
+      const double latent = latent_sd * z - latent_sd * latent_sd / 2 + (contested ? kContestedLogLevel : 0.0) -
+                            std::log(1 - kContestedShare + kContestedShare * std::exp(kContestedLogLevel));
       const SceneConsensus consensus = ConsensusOf(scene, gain, latent);
       const double u = Uniform01(rng);
       const int raters = u < kShareOfScenesWithTwoAnnotators

@@ -57,7 +57,7 @@
 
 namespace grace::data {
 
-inline constexpr int kTwinGeneratorVersion = 3;
+inline constexpr int kTwinGeneratorVersion = 4;
 
 enum class SceneSource {
   kResampleReal,  // resample scenes of the real dataset passed to GenerateTwin
@@ -134,6 +134,8 @@ struct TwinModelParameters {
   double p_two_annotators = 0, p_four_annotators = 0;
   // Disagreement model.
   double disagreement_gain = 0, disagreement_action_gain = 0;  // scene part, actions' own part
+  double disagreement_latent_sd = 0;                           // normal latent log level
+  double contested_share = 0, contested_log_level = 0;         // the contested-scene mixture
   double disagreement_ridge_alpha = 0, disagreement_log_offset = 0;
   std::vector<std::string> disagreement_features;
   std::vector<double> disagreement_feature_mean;                  // over real MANNERS-DB scenes

@@ -26,8 +26,12 @@ namespace grace::data::twin_model {
 // disagreement level below). Offsets, gains and noise were refitted for
 // generator version 2 by moment matching on the seed-1 resampled twin
 // (2 rounds: noise by the per-slot mean within-scene variance, offset by
-// the per-slot mean, gain by the between-scene variance).
-GRACE_TWIN_PARAM double kNoiseSd[core::kActionCount] = {1.372, 1.287, 1.226, 1.233, 1.283, 1.205, 1.239, 1.188, 1.447};
+// the per-slot mean, gain by the between-scene variance). Version 4
+// scales version 2's values by 1.03 (one common factor): the contested-scene
+// mixture below (with rounding and clamping to 1..5) lowered the mean
+// per-action variance from 1.393 to 1.345 against real MANNERS-DB's 1.411;
+// x 1.03 brings it back to 1.382 (seed-1 resampled twin).
+GRACE_TWIN_PARAM double kNoiseSd[core::kActionCount] = {1.413, 1.326, 1.263, 1.270, 1.321, 1.241, 1.276, 1.224, 1.490};
 // Strength of an annotator's preferences, and their personal bias sd.
 inline constexpr double kPreferenceGain = 2.5;
 inline constexpr double kBiasSd = 0.35;
@@ -48,8 +52,15 @@ inline constexpr double kSalient = 0.35;
 inline constexpr double kObvious = 0.7;
 inline constexpr double kObviousMention = 0.15;
 // Annotators per scene: 2, 3 or 4 with these probabilities (mean 3.08).
-inline constexpr double kShareOfScenesWithTwoAnnotators = 0.06;
-inline constexpr double kShareOfScenesWithFourAnnotators = 0.14;
+// The paper gives only the mean (~3.08), so version 4 reads it as three
+// annotators per scene and a fourth for 8% of them, no scene with two
+// (versions 2 and 3: 6% two, 14% four). Why: a scene's sample variance from two
+// scores is 0 whenever they agree, and each zero puts ln(0 + 0.01) = -4.6
+// into the scene's mean log-variance, so two-annotator scenes made the
+// certain cluster's spread of that statistic far wider than the paper's
+// (0.547 vs 0.41; with no two-annotator scenes 0.493, seed-1 twin).
+inline constexpr double kShareOfScenesWithTwoAnnotators = 0.0;
+inline constexpr double kShareOfScenesWithFourAnnotators = 0.08;
 // Scenes each pool annotator rates on average.
 inline constexpr int kScenesPerAnnotator = 10;
 
@@ -122,11 +133,50 @@ inline constexpr int kScenesPerAnnotator = 10;
 //                   -0.59 +- 0.41 / 0.25 +- 0.36 / -0.31 +- 0.56) and gate
 //                   LR 0.58, SVM 0.58 (grace reproduce --quick; paper 0.56
 //                   / 0.55). Chosen.
+// Version 4 (the contested mixture above, which the features do not show,
+// so it lowers the gate by itself): the gain refitted to Table I's right
+// side with the mixture in place, `grace eval gate --models lr,svm
+// --candidates 4` (5x5 folds) on the seed-1 twin, LR / SVM balanced
+// accuracy: gain 1.7 -> 0.537 / 0.537 (30 candidates), 2.2 -> 0.539 /
+// 0.539, 2.5 -> 0.555 / 0.549, 3.0 -> 0.570 / 0.567; paper 0.56 / 0.55.
+// 2.5 kept. The gain hardly moves the cluster statistics (certain -0.592,
+// -0.597, -0.600 at 1.7, 2.5, 3.0), so the two fits are separate.
 GRACE_TWIN_PARAM double kDisagreementGain = 2.5;
 GRACE_TWIN_PARAM double kDisagreementActionGain = 1.0;
 // Version 3: sd of a per-scene latent log disagreement the features do not
-// show (see kDisagreementGain).
-GRACE_TWIN_PARAM double kDisagreementLatentSd = 0.3;
+// show (see kDisagreementGain). Version 4: 0, replaced by the contested
+// mixture below (a normal latent widens both clusters: at sd 0.3 the
+// certain cluster's std was 0.547, at 0.5 0.568, against the paper's 0.41).
+GRACE_TWIN_PARAM double kDisagreementLatentSd = 0.0;
+// Version 4, fitted to the paper's cluster statistics (mean log-variance
+// certain -0.59 +- 0.41, whole -0.31 +- 0.56, uncertain 0.25 +- 0.36): a
+// share kContestedShare of scenes are *contested* -- something the 29
+// features do not show (what is in the picture, what the action would
+// disturb) splits people -- and their log disagreement is
+// kContestedLogLevel higher. Both parts are shifted by one constant so the
+// mean level stays 1 (mean-preserving, like the latent sd above). Why a
+// mixture and not a wider normal: the paper's clusters are far apart
+// (uncertain - certain = 0.84) yet each narrow, and a symmetric latent
+// widens the clusters as it separates them; a minority of contested scenes
+// raises the uncertain cluster without widening the certain one. The
+// paper's means also imply an uncertain share of about 1/3
+// ((-0.31 + 0.59) / (0.25 + 0.59) = 0.33), which the mixture gives
+// (version 3: 0.384). Grid on the seed-1 resampled twin (no two-annotator
+// scenes, latent sd 0; `grace data calibrate`), certain / whole / uncertain:
+//   share 0.2, +0.8: -0.55 +- 0.48 / -0.28 +- 0.56 / 0.18 +- 0.36, uncertain share 0.36
+//   share 0.2, +1.2: -0.57 +- 0.50 / -0.35 +- 0.60 / 0.29 +- 0.38, share 0.26 (< 0.30)
+//   share 0.3, +1.0: -0.59 +- 0.49 / -0.33 +- 0.59 / 0.22 +- 0.37, share 0.33
+//   share 0.4, +0.85: -0.60 +- 0.49 / -0.31 +- 0.59 / 0.19 +- 0.36, share 0.38
+// Chosen: 0.3 / 1.0, then kNoiseSd x 1.03 (above): -0.566 +- 0.490 /
+// -0.299 +- 0.592 / 0.250 +- 0.361, share 0.327. What does not move: the
+// certain cluster's std stays at ~0.48-0.50 whatever the latent shape,
+// gain or action gain. It is set by how many of a scene's nine actions
+// have three identical scores (variance 0, ln 0.01 = -4.6): ~0.8 per
+// certain scene, a near-binomial count with sd ~0.9, which alone gives
+// 0.9 x 4.6 / 9 = 0.46. Only fewer ties at the same mean variance would
+// narrow it, i.e. another score model than rounded normal departures.
+GRACE_TWIN_PARAM double kContestedShare = 0.3;
+GRACE_TWIN_PARAM double kContestedLogLevel = 1.0;
 inline constexpr double kDisagreementRidgeAlpha = 3.0;
 inline constexpr double kDisagreementLogOffset = 0.25;
 inline constexpr std::string_view kDisagreementFeatureNamesArray[kDisagreementFeatureCount] = {

@@ -183,6 +183,9 @@ nlohmann::ordered_json TwinModelJson() {
                      {"obvious_mention", p.obvious_mention},
                      {"p_two_annotators", p.p_two_annotators},
                      {"p_four_annotators", p.p_four_annotators},
+                     {"annotators_per_scene_why",
+                      "version 4: 3 per scene, a 4th for 8% (the paper gives the mean ~3.08 only); two-annotator "
+                      "scenes widened the certain cluster's log-variance spread (kShareOfScenesWithTwoAnnotators)"},
                      {"explained_share_default", data::DefaultExplainedShareMean()}};
   nlohmann::ordered_json d;
   d["what"] =
@@ -198,8 +201,18 @@ nlohmann::ordered_json TwinModelJson() {
   d["action_gain"] = p.disagreement_action_gain;
   d["gain_is_assumed"] = false;
   d["gain_why"] =
-      "fitted (generator version 3) so the twin's gate lands in Table I's MANNERS-DB+ range (0.52-0.56 balanced "
-      "accuracy), see kDisagreementGain in common/data/twin_constants.h";
+      "fitted (generator versions 3 and 4) so the twin's gate lands in Table I's MANNERS-DB+ range (0.52-0.56 "
+      "balanced accuracy; version 4: LR 0.555, SVM 0.549 on the seed-1 twin), see kDisagreementGain in "
+      "common/data/twin_constants.h";
+  d["latent_sd"] = p.disagreement_latent_sd;
+  d["latent_sd_why"] = "version 4: 0, replaced by the contested mixture (a normal latent widens both clusters)";
+  d["contested_share"] = p.contested_share;
+  d["contested_log_level"] = p.contested_log_level;
+  d["contested_why"] =
+      "fitted (generator version 4) to the paper's cluster mean log-variance (certain -0.59 +- 0.41, whole -0.31 +- "
+      "0.56, uncertain 0.25 +- 0.36): that share of scenes gets this much more log disagreement, which the features "
+      "do not show; mean-preserving. Seed-1 twin: -0.566 +- 0.490 / -0.299 +- 0.592 / 0.250 +- 0.361, see "
+      "kContestedShare in common/data/twin_constants.h";
   d["features"] = p.disagreement_features;
   d["feature_mean"] = p.disagreement_feature_mean;
   d["coefficients"] = p.disagreement_coefficients;
