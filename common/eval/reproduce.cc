@@ -109,7 +109,11 @@ Status TableOne(ReproduceResult& r, const data::Dataset& ds, bool plus, const Bu
           const MeanStd& v = m == 0 ? it->second.balanced_accuracy : m == 1 ? it->second.f1_macro : it->second.precision_macro;
           ours = v.mean;
         }
-        Add(r, section, label + " " + metric[m], published[m], ours, kind,
+        // On the twin, the disagreement gain was chosen on LR's and SVM's
+        // balanced accuracy (kDisagreementGain): those two are fitted, the
+        // rest predicted.
+        const bool fitted = plus && m == 0 && (spec == "lr" || spec == "svm");
+        Add(r, section, label + " " + metric[m], published[m], ours, fitted ? "fitted" : kind,
             spec.empty() ? "human baseline: not reproducible (needs the paper's human raters)"
             : it == done.end() ? "not run in this mode" : "");
       }
