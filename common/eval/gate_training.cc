@@ -124,6 +124,11 @@ StatusOr<nlohmann::json> CalibrationJson(ml::CalibrationMethod method, std::span
   std::vector<double> quantiles;
   for (int q = 0; q <= 100; ++q) quantiles.push_back(ml::Quantile(calibrated, q / 100.0));
   nlohmann::json j = calibrator.ToJson();
+  if (calibrator.method != method) {
+    j["requested"] = std::string(ml::CalibrationMethodName(method));
+    j["note"] = "the fit would have reversed the model's order (its slope was not positive: the out-of-fold "
+                "probabilities rank scenes the wrong way round), so the raw probability is served";
+  }
   j["fitted_on"] = "raw P(uncertain) of every scene from models fitted on the other folds (" + std::to_string(folds) +
                    " stratified folds, the artifact's hyper-parameters)";
   j["scenes"] = oof_raw.size();

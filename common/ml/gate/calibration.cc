@@ -196,6 +196,11 @@ StatusOr<Calibrator> Calibrator::FromJson(const nlohmann::json& j) {
   if (m == CalibrationMethod::kPlatt) {
     GRACE_RETURN_IF_ERROR(number("a", &c.a));
     GRACE_RETURN_IF_ERROR(number("b", &c.b));
+    if (!(c.a > 0)) {
+      return InvalidArgument("calibration.params.a = " + std::to_string(c.a) +
+                             " must be > 0: a Platt map that falls reverses the model's order (retrain the gate "
+                             "with this build, which serves the raw probability then)");
+    }
   } else if (m == CalibrationMethod::kIsotonic) {
     if (!params.contains("x") || !params.contains("y") || !params["x"].is_array() || !params["y"].is_array() ||
         params["x"].size() != params["y"].size() || params["x"].empty()) {
@@ -225,8 +230,17 @@ StatusOr<Calibrator> FitCalibrator(CalibrationMethod method, std::span<const dou
   switch (method) {
     case CalibrationMethod::kNone:
       return Calibrator{};
-    case CalibrationMethod::kPlatt:
-      return FitPlatt(p, y);
+    case CalibrationMethod::kPlatt: {
+      // A slope that is not positive means the out-of-fold probabilities
+      // rank scenes the wrong way round (a gate no better than chance on
+      // data it did not see). Applying it would reverse the model's own
+      // order: a scene labelled uncertain would get a lower P(uncertain)
+      // than one labelled certain (seen on a 450-scene twin: a = -1.92). The
+      // raw probability is served instead; CalibrationJson says so.
+      Calibrator c = FitPlatt(p, y);
+      if (!(c.a > 0)) return Calibrator{};
+      return c;
+    }
     case CalibrationMethod::kIsotonic:
       return FitIsotonic(p, y);
   }

@@ -31,6 +31,30 @@ TEST(Calibration, PlattRecoversKnownParameters) {
   EXPECT_NEAR(c->Apply(0.5), Sigmoid(-0.7), 0.02);
 }
 
+// Probabilities that rank scenes the wrong way round (labels drawn with a
+// falling map, a = -1.5) must not be calibrated into a map that reverses the
+// model's order: the fit serves the raw probability, and an artifact that
+// carries a falling Platt map is refused at load.
+TEST(Calibration, PlattNeverReversesTheModelsOrder) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.02, 0.98), v(0, 1);
+  std::vector<double> p;
+  std::vector<int> y;
+  for (int i = 0; i < 4000; ++i) {
+    p.push_back(u(rng));
+    y.push_back(v(rng) < Sigmoid(-1.5 * Logit(p.back())) ? 1 : 0);
+  }
+  auto c = FitCalibrator(CalibrationMethod::kPlatt, p, y);
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->method, CalibrationMethod::kNone);
+  EXPECT_LT(c->Apply(0.3), c->Apply(0.7));
+  for (double a : {-1.92, 0.0}) {
+    auto loaded = Calibrator::FromJson({{"method", "platt"}, {"params", {{"a", a}, {"b", -2.2}}}});
+    ASSERT_FALSE(loaded.ok()) << "a = " << a << " was accepted";
+    EXPECT_NE(loaded.status().message().find("calibration.params.a"), std::string::npos) << loaded.status().message();
+  }
+}
+
 TEST(Calibration, IsotonicIsMonotoneAndFitsAKnownStep) {
   std::mt19937_64 rng(1);
   std::uniform_real_distribution<double> u(0, 1);
