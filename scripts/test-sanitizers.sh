@@ -31,7 +31,8 @@ asan_ci_tests=(core_test rpc_test llm_worker_pool_test llm_rate_limiter_test llm
   llm_prompt_key_memo_test llm_labeller_test llm_redis_cache_test llm_openai_backend_test llm_cache_key_test
   api_test api_convert_test data_csv_test data_test security_test security_redaction_test memory_test
   store_spec_test gate_service_test autoencoder_service_test llm_service_test orchestrator_service_test
-  orchestrator_ask_rate_test)
+  orchestrator_ask_rate_test cpu_affinity_test data_llm_results_test data_sim_llm_test ml_rbf_kernel_test nn_layers_test
+  ml_gate_test rpc_transport_security_test grace_model_test score_cv_test)
 tsan_ci_tests=(rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_redis_cache_test
   llm_prompt_key_memo_test llm_labeller_test llm_prompt_test)
 # Not yet in it although it leaves no TSan report: llm_openai_backend_test,
