@@ -14,16 +14,21 @@ namespace {
 double Sigmoid(double z) { return 1 / (1 + std::exp(-z)); }
 double Logit(double p) { return std::log(p / (1 - p)); }
 
-TEST(Calibration, PlattRecoversKnownParameters) {
-  // y ~ Bernoulli(sigmoid(a logit(p) + b)) with a = 2, b = -0.7.
-  std::mt19937_64 rng(5);
+// n raw probabilities p, uniform in [0.02, 0.98], and labels drawn as
+// y ~ Bernoulli(sigmoid(a logit(p) + b)).
+void DrawLabels(uint64_t seed, int n, double a, double b, std::vector<double>& p, std::vector<int>& y) {
+  std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.02, 0.98), v(0, 1);
+  for (int i = 0; i < n; ++i) {
+    p.push_back(u(rng));
+    y.push_back(v(rng) < Sigmoid(a * Logit(p.back()) + b) ? 1 : 0);
+  }
+}
+
+TEST(Calibration, PlattRecoversKnownParameters) {
   std::vector<double> p;
   std::vector<int> y;
-  for (int i = 0; i < 40000; ++i) {
-    p.push_back(u(rng));
-    y.push_back(v(rng) < Sigmoid(2.0 * Logit(p.back()) - 0.7) ? 1 : 0);
-  }
+  DrawLabels(5, 40000, 2.0, -0.7, p, y);
   auto c = FitCalibrator(CalibrationMethod::kPlatt, p, y);
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_NEAR(c->a, 2.0, 0.08);
@@ -36,14 +41,9 @@ TEST(Calibration, PlattRecoversKnownParameters) {
 // model's order: the fit serves the raw probability, and an artifact that
 // carries a falling Platt map is refused at load.
 TEST(Calibration, PlattNeverReversesTheModelsOrder) {
-  std::mt19937_64 rng(7);
-  std::uniform_real_distribution<double> u(0.02, 0.98), v(0, 1);
   std::vector<double> p;
   std::vector<int> y;
-  for (int i = 0; i < 4000; ++i) {
-    p.push_back(u(rng));
-    y.push_back(v(rng) < Sigmoid(-1.5 * Logit(p.back())) ? 1 : 0);
-  }
+  DrawLabels(7, 4000, -1.5, 0.0, p, y);
   auto c = FitCalibrator(CalibrationMethod::kPlatt, p, y);
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_EQ(c->method, CalibrationMethod::kNone);

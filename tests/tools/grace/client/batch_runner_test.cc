@@ -83,6 +83,20 @@ class FakeOrchestrator final : public grace::v1::OrchestratorService::Service {
   std::set<std::string> failed_once_;
 };
 
+pid_t Spawn(const std::vector<std::string>& args, const std::string& log) {
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_addopen(&actions, 2, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  return rc == 0 ? pid : -1;
+}
+
 class BatchRunnerTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -133,6 +147,28 @@ class BatchRunnerTest : public ::testing::Test {
       if (!j.is_discarded()) by_id[j["scene_id"].get<std::string>()].push_back(j);
     }
     return by_id;
+  }
+
+  // Reruns `grace batch` with `args` to its end, then checks the output
+  // holds every scene-0..n-1 exactly once and answered.
+  void RerunAndExpectEverySceneOnce(const std::vector<std::string>& args, const std::string& log,
+                                    const std::string& out, int scenes) {
+    fake_.delay_ms = 0;
+    const pid_t rerun = Spawn(args, log);
+    ASSERT_GT(rerun, 0);
+    int status = 0;
+    waitpid(rerun, &status, 0);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
+        << "rerun exit status " << status << "; log:\n" << TailOfFile(log);
+    const auto records = Records(out);
+    EXPECT_EQ(records.size(), static_cast<size_t>(scenes));
+    for (int i = 0; i < scenes; ++i) {
+      const std::string id = "scene-" + std::to_string(i);
+      auto it = records.find(id);
+      ASSERT_NE(it, records.end()) << id << " missing";
+      ASSERT_EQ(it->second.size(), 1u) << id;
+      EXPECT_TRUE(it->second[0]["error"].is_null()) << id;
+    }
   }
 
   std::string dir_;
@@ -206,20 +242,6 @@ TEST_F(BatchRunnerTest, AChangedInputIsRefusedOnResume) {
   EXPECT_TRUE(CheckInputUnchanged(in, out, false).ok()) << "the new fingerprint was kept";
 }
 
-pid_t Spawn(const std::vector<std::string>& args, const std::string& log) {
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-  posix_spawn_file_actions_addopen(&actions, 2, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  return rc == 0 ? pid : -1;
-}
-
 size_t LineCount(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   size_t n = 0;
@@ -259,20 +281,7 @@ TEST_F(BatchRunnerTest, SigkillMidwayThenRerunGivesEverySceneExactlyOnce) {
     std::ofstream torn(out, std::ios::binary | std::ios::app);
     torn << "{\"scene_id\":\"scene-4999\",\"route\":\"CERT";
   }
-  fake_.delay_ms = 0;
-  const pid_t second = Spawn(args, log);
-  ASSERT_GT(second, 0);
-  waitpid(second, &status, 0);
-  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "rerun exit status " << status;
-  const auto records = Records(out);
-  EXPECT_EQ(records.size(), static_cast<size_t>(kScenes));
-  for (int i = 0; i < kScenes; ++i) {
-    const std::string id = "scene-" + std::to_string(i);
-    auto it = records.find(id);
-    ASSERT_NE(it, records.end()) << id << " missing";
-    EXPECT_EQ(it->second.size(), 1u) << id;
-    EXPECT_TRUE(it->second[0]["error"].is_null()) << id;
-  }
+  RerunAndExpectEverySceneOnce(args, log, out, kScenes);
 }
 
 // Property: wherever the run is stopped -- SIGKILL at a random time (before
@@ -322,21 +331,8 @@ TEST_F(BatchRunnerTest, RandomKillOrTruncationThenRerunGivesEverySceneExactlyOnc
         ++cut;
       }
     }
-    fake_.delay_ms = 0;
-    const pid_t second = Spawn(args, log);
-    ASSERT_GT(second, 0);
-    waitpid(second, &status, 0);
-    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
-        << "rerun exit status " << status << "; log:\n" << TailOfFile(log);
-    const auto records = Records(out);
-    EXPECT_EQ(records.size(), static_cast<size_t>(kScenes));
-    for (int i = 0; i < kScenes; ++i) {
-      const std::string id = "scene-" + std::to_string(i);
-      auto it = records.find(id);
-      ASSERT_NE(it, records.end()) << id << " missing";
-      ASSERT_EQ(it->second.size(), 1u) << id;
-      EXPECT_TRUE(it->second[0]["error"].is_null()) << id;
-    }
+    RerunAndExpectEverySceneOnce(args, log, out, kScenes);
+    if (HasFatalFailure()) return;
   }
   std::cout << kTrials << " trials: " << killed_midway << " killed mid-way, " << cut << " outputs cut at a random byte\n";
   // Most kills must land mid-way, or the property was not exercised.
