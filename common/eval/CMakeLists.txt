@@ -15,8 +15,10 @@ add_library(grace_eval STATIC
   llm_eval.cc
   llm_scores.cc
   nested_cv.cc
+  prediction_spread.cc
   regression_metrics.cc
   reproduce.cc
+  reproduce_derived.cc
   reproduce_figures.cc
   reproduce_report.cc
   score_cv.cc

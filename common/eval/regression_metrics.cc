@@ -82,6 +82,9 @@ RegressionScores RegressionAccumulator::Scores() const {
   s.rmse_std = StdDev(fold_rmse);
   s.pcc = Pearson(truth_, pred_);
   s.ccc = Concordance(truth_, pred_);
+  s.rmse_pooled = Rmse(truth_, pred_);
+  s.truth_std = StdDev(truth_);
+  s.pred_std = StdDev(pred_);
   return s;
 }
 

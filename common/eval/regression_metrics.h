@@ -19,6 +19,10 @@ double StdDev(std::span<const double> v);
 // Accumulates (truth, prediction) pairs, overall and per fold.
 struct RegressionScores {
   double rmse = 0, rmse_std = 0, pcc = 0, ccc = 0;
+  // Over all pairs pooled: the RMSE (rmse above is the mean of the folds')
+  // and both sides' population std, which tie RMSE, PCC and CCC together
+  // (prediction_spread.h).
+  double rmse_pooled = 0, truth_std = 0, pred_std = 0;
   int folds = 0;
   long pairs = 0;
 };

@@ -342,6 +342,9 @@ StatusOr<ReproduceResult> RunReproduce(const ReproduceOptions& o) {
   small.seed = o.seed;
   small.scenes_per_robot = b.scenes_per_robot;
   GRACE_ASSIGN_OR_RETURN(const data::Dataset twin, data::GenerateTwin(real, small));
+  r.twin_seed = o.seed;
+  r.twin_scenes_per_robot = b.scenes_per_robot;
+  GRACE_ASSIGN_OR_RETURN(r.twin_statistics, TwinStatisticsOf(twin));
 
   GRACE_RETURN_IF_ERROR(TableOne(r, real, false, b, o, r.figures));
   GRACE_RETURN_IF_ERROR(TableOne(r, default_twin, true, b, o, r.figures));

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@
 
 #include "common/core/status.h"
 #include "common/data/calibration.h"
+#include "common/data/dataset.h"
 
 namespace grace::eval {
 
@@ -46,8 +48,35 @@ struct SensitivityPoint {
   double gain() const { return ae_rmse - grace_rmse; }
 };
 
+// Statistics of the twin that Table III and Fig. 3 train on, for the
+// report's derived paragraphs; they take no training (TwinStatisticsOf).
+// NaN = not known: a report.json written before they were recorded
+// (FillTwinStatistics computes them again).
+struct TwinStatistics {
+  static constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
+  // The std of the human scores behind Table III's rows, pooled over
+  // annotations and actions: what turns a (RMSE, PCC, CCC) triple into the
+  // spread of its predictions (prediction_spread.h).
+  double target_std_features = kUnknown;    // the MLP's annotations
+  double target_std_correctors = kUnknown;  // AE / VAE / DAE's
+  double target_std_grace = kUnknown;       // GRACE's (annotations with explanations)
+  // Shares of the annotations whose explanation labels human_state busy
+  // and available (Fig. 3's vector C).
+  double human_state_busy = kUnknown, human_state_available = kUnknown;
+  // On scenes like the paper's C (one person on the sofa, no music): the
+  // share labelled busy and the largest |human_state reading| (consensus.h).
+  double busy_one_on_sofa = kUnknown, reading_one_on_sofa_max = kUnknown;
+  // The largest P(busy) a model that knew each scene's human_state reading
+  // could give: 0.5 + 0.5 (P(busy) - P(available)) over scenes of one reading.
+  double busy_best_case = kUnknown;
+  bool known() const;
+};
+
 struct ReproduceResult {
   std::vector<Comparison> rows;
+  uint64_t twin_seed = 0;
+  int twin_scenes_per_robot = 0;  // the twin Table III and Fig. 3 train on
+  TwinStatistics twin_statistics;
   data::TwinCalibration calibration;
   std::vector<SensitivityPoint> sensitivity;
   double default_explained_share = 0;
@@ -59,6 +88,16 @@ struct ReproduceResult {
 };
 
 StatusOr<ReproduceResult> RunReproduce(const ReproduceOptions& options);
+
+StatusOr<TwinStatistics> TwinStatisticsOf(const data::Dataset& twin);
+// For a result read back from an older report.json: regenerates the twin
+// (seed and size from the result, or from its settings line) from real
+// MANNERS-DB in `mannersdb_dir` and fills twin_statistics. No training.
+Status FillTwinStatistics(ReproduceResult& result, const std::string& mannersdb_dir);
+
+// A report.json (ReportJson) read back, to render the report again without
+// running anything (`grace reproduce --render-only`).
+StatusOr<ReproduceResult> ReportFromJson(const nlohmann::json& json);
 
 // The report: every row with paper, ours, difference and kind; figures
 // referenced by file name (fig_*.png).

@@ -7,6 +7,7 @@
 #include <fmt/ranges.h>
 
 #include "common/eval/reproduce.h"
+#include "common/eval/reproduce_steps.h"
 
 namespace grace::eval {
 namespace {
@@ -20,6 +21,44 @@ std::string PaperNum(double v) {
   return std::abs(v * 100 - std::round(v * 100)) < 1e-9 ? fmt::format("{:.2f}", v) : fmt::format("{:.4f}", v);
 }
 
+nlohmann::json Number(double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); }
+double Number(const nlohmann::json& j, const char* key) {
+  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : TwinStatistics::kUnknown;
+}
+
+// The fields of TwinStatistics, by their JSON names.
+constexpr std::pair<const char*, double TwinStatistics::*> kStatistics[] = {
+    {"target_std_features", &TwinStatistics::target_std_features},
+    {"target_std_correctors", &TwinStatistics::target_std_correctors},
+    {"target_std_grace", &TwinStatistics::target_std_grace},
+    {"human_state_busy", &TwinStatistics::human_state_busy},
+    {"human_state_available", &TwinStatistics::human_state_available},
+    {"busy_one_on_sofa", &TwinStatistics::busy_one_on_sofa},
+    {"reading_one_on_sofa_max", &TwinStatistics::reading_one_on_sofa_max},
+    {"busy_best_case", &TwinStatistics::busy_best_case},
+};
+
+std::string DerivedMarkdown(const internal::DerivedSection& d) {
+  std::string md = "\n### " + d.title + "\n\n";
+  if (!d.header.empty()) {
+    md += "| " + fmt::format("{}", fmt::join(d.header, " | ")) + " |\n|";
+    for (size_t i = 0; i < d.header.size(); ++i) md += "---|";
+    md += "\n";
+    for (const auto& row : d.cells) md += "| " + fmt::format("{}", fmt::join(row, " | ")) + " |\n";
+    md += "\n";
+  }
+  for (const auto& p : d.paragraphs) md += p + "\n\n";
+  return md;
+}
+
+// The derived section that follows a section of rows, if any.
+const internal::DerivedSection* DerivedAfter(const std::string& section, const internal::DerivedSection& spread,
+                                             const internal::DerivedSection& fig3) {
+  if (section.rfind("Table III, MANNERS-DB+", 0) == 0) return &spread;
+  if (section.rfind("Fig. 3", 0) == 0) return &fig3;
+  return nullptr;
+}
+
 }  // namespace
 
 nlohmann::json ReportJson(const ReproduceResult& r) {
@@ -30,8 +69,48 @@ nlohmann::json ReportJson(const ReproduceResult& r) {
                     {"ours", std::isnan(c.ours) ? nlohmann::json(nullptr) : nlohmann::json(c.ours)},
                     {"kind", c.kind}, {"note", c.note}});
   }
+  nlohmann::json stats = nlohmann::json::object();
+  for (const auto& [key, field] : kStatistics) stats[key] = Number(r.twin_statistics.*field);
   return {{"synthetic_twin", true}, {"rows", rows}, {"figures", r.figures}, {"conclusion", r.conclusion},
-          {"settings", r.settings}, {"seconds", r.seconds}};
+          {"settings", r.settings}, {"seconds", r.seconds},
+          {"twin", {{"seed", r.twin_seed}, {"scenes_per_robot", r.twin_scenes_per_robot}}},
+          {"twin_statistics", stats}};
+}
+
+StatusOr<ReproduceResult> ReportFromJson(const nlohmann::json& j) {
+  if (!j.is_object() || !j.contains("rows") || !j["rows"].is_array()) {
+    return InvalidArgument("report.json: no 'rows' array (not written by grace reproduce?)");
+  }
+  ReproduceResult r;
+  try {
+    for (const auto& row : j["rows"]) {
+      r.rows.push_back({row.at("section").get<std::string>(), row.at("item").get<std::string>(), Number(row, "paper"),
+                        Number(row, "ours"), row.at("kind").get<std::string>(), row.value("note", std::string())});
+    }
+    r.figures = j.value("figures", nlohmann::json::object());
+    r.conclusion = j.value("conclusion", std::string());
+    r.settings = j.value("settings", std::string());
+    r.seconds = j.value("seconds", 0.0);
+    if (j.contains("twin")) {
+      r.twin_seed = j["twin"].at("seed").get<uint64_t>();
+      r.twin_scenes_per_robot = j["twin"].at("scenes_per_robot").get<int>();
+    }
+    if (j.contains("twin_statistics")) {
+      for (const auto& [key, field] : kStatistics) r.twin_statistics.*field = Number(j["twin_statistics"], key);
+    }
+    // The sensitivity table is drawn from the figure data.
+    if (r.figures.contains("sensitivity")) {
+      const auto& s = r.figures["sensitivity"];
+      for (const auto& p : s.at("points")) {
+        r.sensitivity.push_back({p.at("share").get<double>(), p.at("ae_rmse").get<double>(), p.at("grace_rmse").get<double>()});
+      }
+      r.default_explained_share = s.at("default_share").get<double>();
+      r.share_for_paper_gain = s.at("share_for_paper_gain").get<double>();
+    }
+  } catch (const nlohmann::json::exception& e) {
+    return InvalidArgument(std::string("report.json: ") + e.what());
+  }
+  return r;
 }
 
 std::string ReportMarkdown(const ReproduceResult& r) {
@@ -49,9 +128,11 @@ std::string ReportMarkdown(const ReproduceResult& r) {
                       Num(p.ae_rmse, 4), Num(p.grace_rmse, 4), Num(p.gain(), 4));
   }
   md += "\n![sensitivity](fig_sensitivity.png)\n\n";
+  const internal::DerivedSection spread = internal::SpreadSection(r), fig3 = internal::FigureThreeNote(r);
   std::string section;
   for (const auto& c : r.rows) {
     if (c.section != section) {
+      if (const auto* d = DerivedAfter(section, spread, fig3)) md += DerivedMarkdown(*d);
       section = c.section;
       md += "\n## " + section + "\n\n";
       if (section.rfind("Table I,", 0) == 0 && section.find("MANNERS-DB+") != std::string::npos) {
@@ -67,6 +148,7 @@ std::string ReportMarkdown(const ReproduceResult& r) {
                       std::isnan(c.paper) || std::isnan(c.ours) ? "-" : fmt::format("{:+.3f}", c.ours - c.paper),
                       c.kind, c.note);
   }
+  if (const auto* d = DerivedAfter(section, spread, fig3)) md += DerivedMarkdown(*d);
   return md;
 }
 
@@ -89,10 +171,29 @@ std::string ReportHtml(const ReproduceResult& r) {
   h += "<h2>Sensitivity</h2><p>" + esc(r.conclusion) + "</p><img src=\"fig_sensitivity.png\">";
   h += "<p><img src=\"fig_table1.png\"><img src=\"fig_gate_reliability.png\"><img src=\"fig_table2.png\">"
        "<img src=\"fig_table3.png\"></p>";
+  const internal::DerivedSection spread = internal::SpreadSection(r), fig3 = internal::FigureThreeNote(r);
+  auto derived = [&](const std::string& after) {
+    const auto* d = DerivedAfter(after, spread, fig3);
+    if (d == nullptr) return;
+    h += "<h3>" + esc(d->title) + "</h3>";
+    if (!d->header.empty()) {
+      h += "<table><tr>";
+      for (const auto& x : d->header) h += "<th>" + esc(x) + "</th>";
+      h += "</tr>";
+      for (const auto& row : d->cells) {
+        h += "<tr>";
+        for (const auto& x : row) h += "<td>" + esc(x) + "</td>";
+        h += "</tr>";
+      }
+      h += "</table>";
+    }
+    for (const auto& p : d->paragraphs) h += "<p>" + esc(p) + "</p>";
+  };
   std::string section;
   for (const auto& c : r.rows) {
     if (c.section != section) {
       if (!section.empty()) h += "</table>";
+      derived(section);
       section = c.section;
       h += "<h2>" + esc(section) + "</h2><table><tr><th>figure</th><th>paper</th><th>ours</th><th>ours - paper</th>"
            "<th>kind</th><th>note</th></tr>";
@@ -102,6 +203,7 @@ std::string ReportHtml(const ReproduceResult& r) {
          c.kind + "</td><td>" + esc(c.note) + "</td></tr>";
   }
   if (!section.empty()) h += "</table>";
+  derived(section);
   return h + "</body></html>\n";
 }
 

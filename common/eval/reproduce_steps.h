@@ -32,6 +32,19 @@ void Say(const ReproduceOptions& o, const std::string& line);
 void Add(ReproduceResult& r, std::string section, std::string item, double paper, double ours, std::string kind,
          std::string note = "");
 
+// A section of the report derived from the rows and the twin's statistics
+// (reproduce_derived.cc), rendered by both writers.
+struct DerivedSection {
+  std::string title;
+  std::vector<std::string> header;              // no table when empty
+  std::vector<std::vector<std::string>> cells;  // one row per model
+  std::vector<std::string> paragraphs;
+};
+// After Table III's twin rows: what each triple says about its predictions' spread.
+DerivedSection SpreadSection(const ReproduceResult& r);
+// After Fig. 3's rows: why the twin does not read vector C as the paper does.
+DerivedSection FigureThreeNote(const ReproduceResult& r);
+
 Status FigureThree(ReproduceResult& r, const data::Dataset& twin, const Budget& b, const ReproduceOptions& o,
                    nlohmann::json& fig);
 Status Sensitivity(ReproduceResult& r, const data::Dataset& real, const Budget& b, const ReproduceOptions& o);

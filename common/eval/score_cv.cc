@@ -22,6 +22,9 @@ nlohmann::json ApproachResult::ToJson() const {
           {"rmse_std", scores.rmse_std},
           {"pcc", scores.pcc},
           {"ccc", scores.ccc},
+          {"rmse_pooled", scores.rmse_pooled},
+          {"truth_std", scores.truth_std},
+          {"pred_std", scores.pred_std},
           {"fold_rmse", fold_rmse},
           {"folds", fold_details}};
 }

@@ -4,6 +4,7 @@ grace_add_test(eval_test
           nested_cv_test.cc llm_eval_test.cc
   LIBS grace_eval grace_data)
 grace_add_test(score_cv_test SOURCES score_cv_test.cc LIBS grace_eval grace_data)
+grace_add_test(prediction_spread_test SOURCES prediction_spread_test.cc LIBS grace_eval grace_data)
 
 # scikit-learn parity of LR and SVM on the same folds (about 40 s of CPU:
 # grace eval gate --models lr,svm, then the sklearn nested CV twice). It needs
