@@ -1,9 +1,9 @@
 #include "common/eval/prediction_spread.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <fmt/format.h>
 
 #include "common/eval/regression_metrics.h"
 
@@ -69,6 +69,19 @@ double PooledScoreStd(const data::Dataset& dataset, std::span<const int> annotat
     for (int s = 0; s < dataset.slot_count(); ++s) v.push_back(dataset.annotations[a].scores[s]);
   }
   return StdDev(v);
+}
+
+double WithinActionScoreStd(const data::Dataset& dataset, std::span<const int> annotations) {
+  const int slots = dataset.slot_count();
+  if (annotations.empty() || slots == 0) return 0.0;
+  double sum_var = 0;
+  std::vector<double> v(annotations.size());
+  for (int s = 0; s < slots; ++s) {
+    for (size_t i = 0; i < annotations.size(); ++i) v[i] = dataset.annotations[annotations[i]].scores[s];
+    const double sd = StdDev(v);
+    sum_var += sd * sd;
+  }
+  return std::sqrt(sum_var / slots);
 }
 
 }  // namespace grace::eval

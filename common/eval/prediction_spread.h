@@ -20,9 +20,9 @@
 namespace grace::eval {
 
 struct TripleSpread {
-  double sy_sp = 0;  // product of the targets' and the predictions' std
-  double sp = 0;     // the predictions' std at the given sy
-  double k = 0;      // sp / sy
+  double sy_sp = 0;    // product of the targets' and the predictions' std
+  double sp = 0;       // the predictions' std at the given sy
+  double k = 0;        // sp / sy
   double offset2 = 0;  // (mean_t - mean_p)^2 implied at sy; < 0: no predictor gives this triple at this sy
 };
 
@@ -43,5 +43,8 @@ StatusOr<StdRange> PossibleTargetStd(double rmse, double pcc, double ccc, double
 // dataset.annotations), pooled over every action slot: the sy of Table III's
 // pooled metrics. 0 for an empty list.
 double PooledScoreStd(const data::Dataset& dataset, std::span<const int> annotations);
+// The same annotations' std within each action, root mean square over the
+// actions: the sy that counts when a metric is averaged over actions.
+double WithinActionScoreStd(const data::Dataset& dataset, std::span<const int> annotations);
 
 }  // namespace grace::eval

@@ -60,6 +60,7 @@ struct TwinStatistics {
   double target_std_features = kUnknown;    // the MLP's annotations
   double target_std_correctors = kUnknown;  // AE / VAE / DAE's
   double target_std_grace = kUnknown;       // GRACE's (annotations with explanations)
+  double target_std_within_action = kUnknown;  // the correctors', within each action (RMS)
   // Shares of the annotations whose explanation labels human_state busy
   // and available (Fig. 3's vector C).
   double human_state_busy = kUnknown, human_state_available = kUnknown;

@@ -3,12 +3,12 @@
 // them to a report.json written before they existed: what the Table III
 // triples say about the spread of the predictions (prediction_spread.h),
 // and why the twin does not read Fig. 3's vector C as the paper does.
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <regex>
-
-#include <fmt/format.h>
 
 #include "common/core/explanation.h"
 #include "common/data/mannersdb.h"
@@ -24,8 +24,9 @@
 namespace grace::eval {
 
 bool TwinStatistics::known() const {
-  for (double v : {target_std_features, target_std_correctors, target_std_grace, human_state_busy,
-                   human_state_available, busy_one_on_sofa, reading_one_on_sofa_max, busy_best_case}) {
+  for (double v :
+       {target_std_features, target_std_correctors, target_std_grace, target_std_within_action, human_state_busy,
+        human_state_available, busy_one_on_sofa, reading_one_on_sofa_max, busy_best_case}) {
     if (std::isnan(v)) return false;
   }
   return true;
@@ -39,6 +40,7 @@ StatusOr<TwinStatistics> TwinStatisticsOf(const data::Dataset& twin) {
   s.target_std_features = PooledScoreStd(twin, Participating(twin, nullptr, Approach::kMlp));
   s.target_std_correctors = PooledScoreStd(twin, Participating(twin, &llm, Approach::kAe));
   s.target_std_grace = PooledScoreStd(twin, Participating(twin, &llm, Approach::kGrace));
+  s.target_std_within_action = WithinActionScoreStd(twin, Participating(twin, &llm, Approach::kAe));
   // human_state labels: overall, on the paper's Scene C (one person on the
   // sofa, no music), and per value of the scene's human_state reading, the
   // best a model that knew the reading exactly could say for "busy".
@@ -53,7 +55,8 @@ StatusOr<TwinStatistics> TwinStatisticsOf(const data::Dataset& twin) {
     if (!a.explanation) continue;
     const core::Scene& scene = twin.scenes[a.scene_index];
     const double v = (*a.explanation)[kHuman];
-    const bool one_on_sofa = scene.features[data::kNumberOfPeopleOnSofa] == 1 && scene.features[data::kMusicPlaying] == 0;
+    const bool one_on_sofa =
+        scene.features[data::kNumberOfPeopleOnSofa] == 1 && scene.features[data::kMusicPlaying] == 0;
     const double reading = data::SceneReadings(scene)[kHuman];
     if (one_on_sofa) sofa_reading = std::max(sofa_reading, std::abs(reading));
     Count& r = by_reading[std::lround(reading * 20)];
@@ -72,7 +75,8 @@ StatusOr<TwinStatistics> TwinStatisticsOf(const data::Dataset& twin) {
   s.busy_best_case = 0;
   constexpr long kMinGroup = 20;  // annotations; smaller groups are noise
   for (const auto& [key, c] : by_reading) {
-    if (c.all >= kMinGroup) s.busy_best_case = std::max(s.busy_best_case, 0.5 + 0.5 * share(c.busy - c.available, c.all));
+    if (c.all >= kMinGroup)
+      s.busy_best_case = std::max(s.busy_best_case, 0.5 + 0.5 * share(c.busy - c.available, c.all));
   }
   return s;
 }
@@ -85,8 +89,8 @@ Status FillTwinStatistics(ReproduceResult& r, const std::string& mannersdb_dir) 
     std::smatch m;
     static const std::regex kSettings(R"(twin seed (\d+), (\d+) scenes per robot)");
     if (!std::regex_search(r.settings, m, kSettings)) {
-      return FailedPrecondition("report.json: neither 'twin' nor 'settings' names the twin's seed and size (settings: '" +
-                                r.settings + "')");
+      return FailedPrecondition(
+          "report.json: neither 'twin' nor 'settings' names the twin's seed and size (settings: '" + r.settings + "')");
     }
     r.twin_seed = std::stoull(m[1].str());
     r.twin_scenes_per_robot = std::stoi(m[2].str());
@@ -148,10 +152,17 @@ DerivedSection SpreadSection(const ReproduceResult& r) {
     ours.*field = c.ours;
   }
   constexpr double kHalfUnit = 0.005;  // the paper prints two digits
-  d.header = {"model", "sy (twin)", "paper RMSE / PCC / CCC", "paper k at sy", "sy where the paper's triple is possible",
-              "MSE-optimal CCC at the paper's PCC", "ours RMSE / PCC / CCC", "ours k", "ours k / PCC"};
+  d.header = {"model",
+              "sy (twin)",
+              "paper RMSE / PCC / CCC",
+              "paper k at sy",
+              "sy where the paper's triple is possible",
+              "MSE-optimal CCC at the paper's PCC",
+              "ours RMSE / PCC / CCC",
+              "ours k",
+              "ours k / PCC"};
   MinMax ours_ratio, paper_k, paper_pcc, paper_ratio, optimal_ccc, paper_ccc, impossible_hi, all_hi;
-  int impossible = 0, triples = 0;
+  int impossible = 0, triples = 0, possible_within_action = 0;
   for (const std::string& model : order) {
     const auto& [paper, ours] = by_model[model];
     const bool features = model.rfind("MLP", 0) == 0 || model.find("(left side)") != std::string::npos;
@@ -165,6 +176,7 @@ DerivedSection SpreadSection(const ReproduceResult& r) {
         const bool possible = sy >= range->lo && sy <= range->hi;
         ++triples;
         impossible += !possible;
+        possible_within_action += st.target_std_within_action >= range->lo && st.target_std_within_action <= range->hi;
         all_hi.Add(range->hi);
         if (!possible) impossible_hi.Add(range->hi);
         paper_k.Add(spread->k);
@@ -175,7 +187,7 @@ DerivedSection SpreadSection(const ReproduceResult& r) {
         optimal_ccc.Add(optimal);
         row[2] = fmt::format("{:.2f} / {:.2f} / {:.2f}", paper.rmse, paper.pcc, paper.ccc);
         row[3] = fmt::format("{:.3f}", spread->k);
-        row[4] = fmt::format("{:.3f}-{:.3f}{}", range->lo, range->hi, possible ? "" : " (not the twin's)");
+        row[4] = fmt::format("{:.3f}-{:.3f}{}", range->lo, range->hi, possible ? "" : " (twin's sy outside)");
         row[5] = fmt::format("{:.3f}", optimal);
       }
     }
@@ -217,10 +229,11 @@ DerivedSection SpreadSection(const ReproduceResult& r) {
     p += fmt::format(
         "So the CCC gap is not a shortfall that more epochs or a larger twin would close: either MANNERS-DB+'s "
         "scores spread less than the twin's (whose per-action mean and std are fitted to real MANNERS-DB; all of the "
-        "paper's triples are possible together only for sy at most {:.3f}), or the paper's CCC is not the pooled CCC "
-        "of the pairs its RMSE is over (per action, per scene or per fold, say). The paper names RMSE, PCC and CCC "
+        "paper's triples are possible together only for sy at most {:.3f}), or the paper's metrics are not pooled "
+        "over the pairs its RMSE is over. Averaged over actions, for one, the sy that counts is each action's own: "
+        "{:.3f} on this twin (root mean square), inside {} of the {} ranges. The paper names RMSE, PCC and CCC "
         "without defining them.",
-        all_hi.lo);
+        all_hi.lo, st.target_std_within_action, possible_within_action, triples);
     d.paragraphs.push_back(std::move(p));
   }
   return d;
@@ -245,7 +258,8 @@ DerivedSection FigureThreeNote(const ReproduceResult& r) {
       "when the scene's reading of it is salient (|c| >= {:.2f}) and it is one of their {} focus categories, or, "
       "when it is obvious (|c| >= {:.2f}), with probability {:.2f}. Scenes like the paper's C (one person on the "
       "sofa, no music) read at most |c| = {:.2f} on human_state, never salient, and {:.1f}% of their annotations "
-      "say busy (label noise). Even a model that knew each scene's reading exactly would say busy with at most {:.2f}. Vacuuming "
+      "say busy (label noise). Even a model that knew each scene's reading exactly would say busy with at most {:.2f}. "
+      "Vacuuming "
       "and mopping also move alike with human_state on the twin (sensitivity {:.2f} and {:.2f}), so C's vacuuming "
       "2 beside mopping 5 carries no human_state signal there.",
       published, published, 2 * published - 1, 100 * st.human_state_busy, 100 * st.human_state_available,

@@ -31,6 +31,7 @@ constexpr std::pair<const char*, double TwinStatistics::*> kStatistics[] = {
     {"target_std_features", &TwinStatistics::target_std_features},
     {"target_std_correctors", &TwinStatistics::target_std_correctors},
     {"target_std_grace", &TwinStatistics::target_std_grace},
+    {"target_std_within_action", &TwinStatistics::target_std_within_action},
     {"human_state_busy", &TwinStatistics::human_state_busy},
     {"human_state_available", &TwinStatistics::human_state_available},
     {"busy_one_on_sofa", &TwinStatistics::busy_one_on_sofa},
@@ -102,7 +103,8 @@ StatusOr<ReproduceResult> ReportFromJson(const nlohmann::json& j) {
     if (r.figures.contains("sensitivity")) {
       const auto& s = r.figures["sensitivity"];
       for (const auto& p : s.at("points")) {
-        r.sensitivity.push_back({p.at("share").get<double>(), p.at("ae_rmse").get<double>(), p.at("grace_rmse").get<double>()});
+        r.sensitivity.push_back(
+            {p.at("share").get<double>(), p.at("ae_rmse").get<double>(), p.at("grace_rmse").get<double>()});
       }
       r.default_explained_share = s.at("default_share").get<double>();
       r.share_for_paper_gain = s.at("share_for_paper_gain").get<double>();

@@ -25,6 +25,7 @@ nlohmann::json ApproachResult::ToJson() const {
           {"rmse_pooled", scores.rmse_pooled},
           {"truth_std", scores.truth_std},
           {"pred_std", scores.pred_std},
+          {"per_action_mean", {{"rmse", per_action_rmse}, {"pcc", per_action_pcc}, {"ccc", per_action_ccc}}},
           {"fold_rmse", fold_rmse},
           {"folds", fold_details}};
 }
@@ -117,14 +118,18 @@ ApproachResult ResultFromFolds(const data::Dataset& dataset, const LlmScores* ll
     result.scenes = static_cast<int>(std::unique(g.begin(), g.end()) - g.begin());
   }
   RegressionAccumulator acc;
+  const int slots = dataset.slot_count();
+  std::vector<std::vector<double>> slot_truth(slots), slot_pred(slots);
   for (auto& f : folds) {
     acc.BeginFold();
     std::vector<double> ft, fp;
     for (size_t i = 0; i < f.test.size(); ++i) {
-      for (int s = 0; s < dataset.slot_count(); ++s) {
+      for (int s = 0; s < slots; ++s) {
         acc.Add(dataset.annotations[f.test[i]].scores[s], f.pred[i][s]);
         ft.push_back(dataset.annotations[f.test[i]].scores[s]);
         fp.push_back(f.pred[i][s]);
+        slot_truth[s].push_back(ft.back());
+        slot_pred[s].push_back(fp.back());
       }
     }
     result.fold_rmse.push_back(Rmse(ft, fp));
@@ -132,6 +137,11 @@ ApproachResult ResultFromFolds(const data::Dataset& dataset, const LlmScores* ll
     result.fold_details.push_back(std::move(f.detail));
   }
   result.scores = acc.Scores();
+  for (int s = 0; s < slots; ++s) {
+    result.per_action_rmse += Rmse(slot_truth[s], slot_pred[s]) / slots;
+    result.per_action_pcc += Pearson(slot_truth[s], slot_pred[s]) / slots;
+    result.per_action_ccc += Concordance(slot_truth[s], slot_pred[s]) / slots;
+  }
   return result;
 }
 

@@ -21,6 +21,10 @@ struct ApproachResult {
   int scenes = 0;
   int annotations = 0;
   RegressionScores scores;
+  // RMSE, PCC and CCC of each action on its own, averaged over the actions:
+  // one reading of the paper's undefined metrics (README, "Reproducing the
+  // paper"); `scores` pools every (annotation, action) pair.
+  double per_action_rmse = 0, per_action_pcc = 0, per_action_ccc = 0;
   std::vector<double> fold_rmse;
   std::vector<nlohmann::json> fold_details;  // epochs, best epoch, chosen grid point
   nlohmann::json ToJson() const;

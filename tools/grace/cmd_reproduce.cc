@@ -53,7 +53,8 @@ Status WriteReport(const ReproduceArgs& a, const std::string& out, const eval::R
     return Internal(fmt::format("the figure script failed (exit {}): {} (needs python3-matplotlib)",
                                 WIFEXITED(rc) ? WEXITSTATUS(rc) : rc, cmd));
   }
-  a.options.progress(fmt::format("wrote {}/report.md, report.html{} and fig_*.png", out, write_json ? ", report.json" : ""));
+  a.options.progress(
+      fmt::format("wrote {}/report.md, report.html{} and fig_*.png", out, write_json ? ", report.json" : ""));
   return Status::Ok();
 }
 
@@ -85,7 +86,8 @@ Status Run(ReproduceArgs a) {
   std::error_code ec;
   if (!fs::exists(a.plots, ec)) return FailedPrecondition("--plots-script: '" + a.plots + "' does not exist");
   if (a.out.empty() == a.render_only.empty()) {
-    return InvalidArgument("give exactly one of --out DIR (run everything) and --render-only DIR (re-render DIR/report.json)");
+    return InvalidArgument(
+        "give exactly one of --out DIR (run everything) and --render-only DIR (re-render DIR/report.json)");
   }
   if (!a.render_only.empty()) return RenderOnly(a);
   fs::create_directories(a.out, ec);

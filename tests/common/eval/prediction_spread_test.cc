@@ -3,10 +3,10 @@
 // identity on predictions the project's own models make.
 #include "common/eval/prediction_spread.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "common/data/twin.h"
 #include "common/eval/llm_scores.h"
