@@ -231,7 +231,8 @@ DerivedSection SpreadSection(const ReproduceResult& r) {
         "scores spread less than the twin's (whose per-action mean and std are fitted to real MANNERS-DB; all of the "
         "paper's triples are possible together only for sy at most {:.3f}), or the paper's metrics are not pooled "
         "over the pairs its RMSE is over. Averaged over actions, for one, the sy that counts is each action's own: "
-        "{:.3f} on this twin (root mean square), inside {} of the {} ranges. The paper names RMSE, PCC and CCC "
+        "{:.3f} on this twin (root mean square), inside {} of the {} ranges, though that averaging lowers the "
+        "project's own PCC and CCC (`grace eval scores --json`: per_action_mean). The paper names RMSE, PCC and CCC "
         "without defining them.",
         all_hi.lo, st.target_std_within_action, possible_within_action, triples);
     d.paragraphs.push_back(std::move(p));
