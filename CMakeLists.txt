@@ -49,6 +49,9 @@ if(GRACE_TSAN)
   # only selects header code; the instrumentation does not depend on it.
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -U__SANITIZE_THREAD__)
   add_link_options(-fsanitize=thread)
+  # Since __SANITIZE_THREAD__ is gone, the project's own TSan annotations
+  # (common/rpc/tsan_handover.h) key on this instead.
+  add_compile_definitions(GRACE_TSAN=1)
 endif()
 if(GRACE_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")

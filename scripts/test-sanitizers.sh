@@ -33,11 +33,9 @@ asan_ci_tests=(core_test rpc_test llm_worker_pool_test llm_rate_limiter_test llm
   store_spec_test gate_service_test autoencoder_service_test llm_service_test orchestrator_service_test
   orchestrator_ask_rate_test cpu_affinity_test data_llm_results_test data_sim_llm_test ml_rbf_kernel_test nn_layers_test
   ml_gate_test rpc_transport_security_test grace_model_test score_cv_test)
-tsan_ci_tests=(rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_redis_cache_test
-  llm_prompt_key_memo_test llm_labeller_test llm_prompt_test)
-# Not yet in it although it leaves no TSan report: llm_openai_backend_test,
-# whose wall-clock bounds (answer within 300 ms / 600 ms of the deadline)
-# two of its tests miss under TSan on a loaded machine.
+tsan_ci_tests=(rpc_test rpc_transport_security_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test
+  llm_redis_cache_test llm_prompt_key_memo_test llm_labeller_test llm_prompt_test llm_openai_backend_test
+  gate_service_test llm_service_test autoencoder_service_test orchestrator_service_test orchestrator_ask_rate_test)
 
 # Tests' wall-clock upper bounds are multiplied by this under the sanitizers
 # (tests/common/core/time_scale.h): the same code runs several times slower
@@ -114,7 +112,7 @@ tsan_tests=(
   llm_redis_cache_test llm_rate_limiter_test
   rpc_test rpc_transport_security_test
   gate_service_test llm_service_test llm_process_test autoencoder_service_test
-  orchestrator_service_test
+  orchestrator_service_test orchestrator_ask_rate_test
   integration_routes_test integration_resilience_test integration_mannersdb_routes_test
   integration_limits_test integration_interactive_test
 )
@@ -129,7 +127,8 @@ run_tsan() {
   local tests=("${tsan_tests[@]}")
   [ "$scope" = ci ] && tests=("${tsan_ci_tests[@]}")
   GRACE_BUILD_DIR=$build GRACE_CMAKE_ARGS="-DGRACE_TSAN=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
-    GRACE_BUILD_TARGETS="${tests[*]} sanitizer_canary_race sanitizer_protobuf_map_abi" bash "$repo/scripts/setup.sh" || return 1
+    GRACE_BUILD_TARGETS="${tests[*]} sanitizer_canary_race sanitizer_canary_handler_race sanitizer_protobuf_map_abi" \
+    bash "$repo/scripts/setup.sh" || return 1
   echo "tsan: build took $((SECONDS - t0)) s"
   local logs=$build/sanitizer-logs
   rm -rf "$logs" && mkdir -p "$logs"
@@ -142,12 +141,21 @@ run_tsan() {
     # ignore_noninstrumented_modules: Debian's gRPC, protobuf and Abseil are
     # not built with TSan, so the memcpy/free interceptors called from them
     # would record accesses whose synchronisation TSan cannot see (see
-    # tsan.supp for the rest).
-    export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:ignore_noninstrumented_modules=1:suppressions=$supp/tsan.supp:log_path=$logs/tsan${GRACE_TSAN_OPTIONS:+:$GRACE_TSAN_OPTIONS}"
+    # tsan.supp for the rest). history_size=7 (the most: 4M accesses per
+    # thread, default 128K): tsan.supp's entries name gRPC's frames in the
+    # earlier access's stack too (often an object built long before), and a
+    # stack TSan failed to restore matches nothing.
+    export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:history_size=7:ignore_noninstrumented_modules=1:suppressions=$supp/tsan.supp:log_path=$logs/tsan${GRACE_TSAN_OPTIONS:+:$GRACE_TSAN_OPTIONS}"
     ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -L "$labels" ${GRACE_TSAN_CTEST_ARGS:-}
   ) || rc=1
   echo "tsan: tests took $((SECONDS - t1)) s"
-  check_canary_registered "$build" tsan sanitizer_canary_tsan || rc=1
+  # The plain-thread race and the three races inside gRPC callbacks (a
+  # handler, a reactor, a client call's callback) with the hand-over
+  # annotations in place.
+  for canary in sanitizer_canary_tsan sanitizer_canary_tsan_handler sanitizer_canary_tsan_reaction \
+      sanitizer_canary_tsan_client; do
+    check_canary_registered "$build" tsan "$canary" || rc=1
+  done
   check_logs "$logs" tsan || rc=1
   return $rc
 }

@@ -8,6 +8,7 @@
 
 #include "common/rpc/channel.h"
 #include "common/rpc/grpc_status.h"
+#include "common/rpc/tsan_handover.h"
 
 namespace grace::rpc {
 namespace {
@@ -51,8 +52,12 @@ StatusOr<HealthState> CheckHealth(const std::shared_ptr<grpc::Channel>& channel,
   std::condition_variable cv;
   bool done = false;
   grpc::Status status;
+  // gRPC runs the callback once the call has completed: what this thread
+  // set up (the context, the request) is the callback's.
+  tsan::HandOver(&ctx, tsan::Edge::kStart);
   stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
                  [&](grpc::Status s) {
+                   tsan::TakeOver(&ctx, tsan::Edge::kStart);
                    std::lock_guard<std::mutex> lock(mu);
                    status = std::move(s);
                    done = true;

@@ -20,6 +20,7 @@
 #include <spdlog/spdlog.h>
 
 #include "common/rpc/grpc_status.h"
+#include "common/rpc/handover_reactor.h"
 #include "common/rpc/request_id.h"
 
 namespace grace::rpc {
@@ -37,9 +38,28 @@ class RpcMetricsInterceptor : public grpc::experimental::Interceptor {
     std::string_view full = info->method();
     const auto slash = full.rfind('/');
     method_ = std::string(slash == std::string_view::npos ? full : full.substr(slash + 1));
+    // Hand-overs (tsan_handover.h): gRPC intercepts a call's batches only
+    // after creating the interceptor, and destroys it with the call once
+    // every batch is done. Of the hook points used here, the received
+    // initial metadata is intercepted before the handler runs, and the
+    // initial metadata and the status are sent with a write or the Finish,
+    // which the reactor API orders after the handler and after every
+    // write's completion: those hand the interceptor on. Every Intercept
+    // takes it at entry, before it can even ask which hook point it is at
+    // (a virtual call on gRPC's batch, built on the thread that started
+    // it): a finished batch is intercepted again where it completes, after
+    // the hooks that started it. At other hook points (reads, writes, which
+    // may be intercepted concurrently) Intercept touches no member and
+    // hands nothing on.
+    tsan::HandOver(this, tsan::Edge::kStart);
   }
+  ~RpcMetricsInterceptor() override { tsan::TakeOver(this, tsan::Edge::kStart); }
 
   void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
+    tsan::TakeOver(this, tsan::Edge::kStart);
+    const bool ours = methods->QueryInterceptionHookPoint(InterceptionHookPoints::POST_RECV_INITIAL_METADATA) ||
+                      methods->QueryInterceptionHookPoint(InterceptionHookPoints::PRE_SEND_INITIAL_METADATA) ||
+                      methods->QueryInterceptionHookPoint(InterceptionHookPoints::PRE_SEND_STATUS);
     if (methods->QueryInterceptionHookPoint(InterceptionHookPoints::POST_RECV_INITIAL_METADATA)) {
       ReadRequestId(methods->GetRecvInitialMetadata());
     }
@@ -54,6 +74,7 @@ class RpcMetricsInterceptor : public grpc::experimental::Interceptor {
       metrics_->ObserveRpc(method_, status.error_code(), seconds);
       LogCall(status, seconds);
     }
+    if (ours) tsan::HandOver(this, tsan::Edge::kStart);
     methods->Proceed();
   }
 
@@ -201,6 +222,8 @@ Server::~Server() {
   if (server_) {
     server_->Shutdown(std::chrono::system_clock::now());
     server_->Wait();
+    // Every handler has finished: its work is this thread's (TSan).
+    for (grpc::Service* s : services_) TakeOverAfterShutdown(s);
   }
 }
 
@@ -228,6 +251,9 @@ Status Server::Start() {
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
   interceptors.push_back(std::make_unique<RpcMetricsFactory>(metrics_.get()));
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
+  // gRPC calls no handler before BuildAndStart: the services' state built
+  // on this thread is theirs from the first handler on (handover_reactor.h).
+  for (grpc::Service* s : services_) HandOverToHandlers(s);
   server_ = builder.BuildAndStart();
   if (!server_ || grpc_port_ == 0) {
     return Unavailable("cannot listen on --listen " + options_.listen + " (address in use or invalid)");
@@ -296,6 +322,7 @@ void Server::Drain() {
                     std::max(std::chrono::steady_clock::duration::zero(), end - std::chrono::steady_clock::now()));
   server_->Wait();
   server_.reset();
+  for (grpc::Service* s : services_) TakeOverAfterShutdown(s);  // see ~Server
   spdlog::info("{} stopped", service_);
 }
 

@@ -14,6 +14,7 @@
 #include <grpcpp/security/tls_credentials_options.h>
 #include <spdlog/spdlog.h>
 
+#include "common/rpc/tsan_handover.h"
 #include "common/security/certificates.h"
 #include "common/security/client_table.h"
 
@@ -137,13 +138,19 @@ class ClientTableWatcher {
 // thread (IsBlocking false): a table lookup and one SHA-256.
 class AuthProcessor final : public grpc::AuthMetadataProcessor {
  public:
+  // gRPC calls Process (on its own threads) only once the processor has been
+  // handed to it (SetAuthMetadataProcessor, then the server's start): what
+  // the constructor set is Process's (TSan, tsan_handover.h).
   AuthProcessor(std::unique_ptr<ClientTableWatcher> table, Metrics* metrics)
-      : table_(std::move(table)), metrics_(metrics) {}
+      : table_(std::move(table)), metrics_(metrics) {
+    tsan::HandOver(this, tsan::Edge::kStart);
+  }
 
   bool IsBlocking() const override { return false; }
 
   grpc::Status Process(const InputMetadata& metadata, grpc::AuthContext* context, OutputMetadata* consumed,
                        OutputMetadata*) override {
+    tsan::TakeOver(this, tsan::Edge::kStart);
     const auto path_entry = metadata.find(":path");
     const std::string_view path =
         path_entry == metadata.end() ? std::string_view() : std::string_view(path_entry->second.data(), path_entry->second.size());

@@ -11,6 +11,7 @@
 #include "common/core/explanation.h"
 #include "common/ml/nn/whatif.h"
 #include "common/rpc/grpc_status.h"
+#include "common/rpc/handover_reactor.h"
 
 namespace grace::services::autoencoder {
 namespace {
@@ -199,6 +200,9 @@ AutoencoderService::AutoencoderService(std::string model_path, rpc::Metrics* met
 grpc::ServerUnaryReactor* AutoencoderService::Correct(grpc::CallbackServerContext* context,
                                                       const grace::v1::CorrectRequest* request,
                                                       grace::v1::CorrectResponse* response) {
+  // Every handler takes what the thread that started the server built, and
+  // hands what it did to the one that shuts it down (TSan, handover_reactor.h).
+  const rpc::HandlerScope handler(this);
   auto* reactor = context->DefaultReactor();
   rpc::InflightLimiter::Token token;  // held until Finish
   if (grpc::Status admit = limits_.Admit(request->items_size(), "items", &token); !admit.ok()) {
@@ -213,6 +217,7 @@ grpc::ServerUnaryReactor* AutoencoderService::Correct(grpc::CallbackServerContex
 grpc::ServerUnaryReactor* AutoencoderService::Explain(grpc::CallbackServerContext* context,
                                                       const grace::v1::ExplainRequest* request,
                                                       grace::v1::ExplainResponse* response) {
+  const rpc::HandlerScope handler(this);
   auto* reactor = context->DefaultReactor();
   rpc::InflightLimiter::Token token;  // held until Finish
   if (grpc::Status admit = limits_.Admit(request->items_size(), "items", &token); !admit.ok()) {
@@ -227,6 +232,7 @@ grpc::ServerUnaryReactor* AutoencoderService::Explain(grpc::CallbackServerContex
 grpc::ServerUnaryReactor* AutoencoderService::Whatif(grpc::CallbackServerContext* context,
                                                      const grace::v1::WhatifRequest* request,
                                                      grace::v1::WhatifResponse* response) {
+  const rpc::HandlerScope handler(this);
   auto* reactor = context->DefaultReactor();
   const auto loaded = model_.current();
   reactor->Finish(loaded ? rpc::ToGrpc(WhatifBatch(*loaded->model, *request, response)) : NotLoaded());
@@ -236,6 +242,7 @@ grpc::ServerUnaryReactor* AutoencoderService::Whatif(grpc::CallbackServerContext
 grpc::ServerUnaryReactor* AutoencoderService::GetModelInfo(grpc::CallbackServerContext* context,
                                                            const grace::v1::GetModelInfoRequest*,
                                                            grace::v1::ModelInfo* response) {
+  const rpc::HandlerScope handler(this);
   auto* reactor = context->DefaultReactor();
   const auto loaded = model_.current();
   if (loaded) FillModelInfo(*loaded, response);

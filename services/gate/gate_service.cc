@@ -7,6 +7,7 @@
 #include "common/api/model_info.h"
 #include "common/rpc/channel.h"
 #include "common/rpc/grpc_status.h"
+#include "common/rpc/handover_reactor.h"
 
 namespace grace::services::gate {
 namespace {
@@ -75,6 +76,9 @@ GateService::GateService(std::string model_path, rpc::Metrics* metrics)
 grpc::ServerUnaryReactor* GateService::Classify(grpc::CallbackServerContext* context,
                                                 const grace::v1::ClassifyRequest* request,
                                                 grace::v1::ClassifyResponse* response) {
+  // Every handler takes what the thread that started the server built, and
+  // hands what it did to the one that shuts it down (TSan, handover_reactor.h).
+  const rpc::HandlerScope handler(this);
   auto* reactor = context->DefaultReactor();
   rpc::InflightLimiter::Token token;  // held until Finish
   if (grpc::Status admit = limits_.Admit(request->scenes_size(), "scenes", &token); !admit.ok()) {
@@ -89,6 +93,7 @@ grpc::ServerUnaryReactor* GateService::Classify(grpc::CallbackServerContext* con
 grpc::ServerUnaryReactor* GateService::GetModelInfo(grpc::CallbackServerContext* context,
                                                     const grace::v1::GetModelInfoRequest*,
                                                     grace::v1::ModelInfo* response) {
+  const rpc::HandlerScope handler(this);
   auto* reactor = context->DefaultReactor();
   const auto loaded = model_.current();
   if (!loaded) {

@@ -7,6 +7,7 @@
 #include "common/api/convert.h"
 #include "common/api/model_info.h"
 #include "common/rpc/grpc_status.h"
+#include "common/rpc/handover_reactor.h"
 #include "common/rpc/request_id.h"
 
 namespace grace::services::llm {
@@ -92,8 +93,9 @@ CallContext::Clock::time_point SteadyDeadline(std::chrono::system_clock::time_po
 
 // A call whose work may block: Run() goes to the service's pool and the
 // call finishes with its status from there. OnCancel (the client went away,
-// or the deadline passed) sets the flag Run's CallContext carries.
-class PooledCall : public grpc::ServerUnaryReactor {
+// or the deadline passed) sets the flag Run's CallContext carries. Its
+// Finish tells TSan about gRPC's hand-over (rpc::HandOverUnaryReactor).
+class PooledCall : public rpc::HandOverUnaryReactor {
  public:
   PooledCall(LlmService* service, grpc::CallbackServerContext* context)
       : service_(service),
@@ -115,8 +117,14 @@ class PooledCall : public grpc::ServerUnaryReactor {
                             " worker threads (--max-queued-calls, --worker-threads); retry later"));
   }
 
-  void OnCancel() override { cancelled_->store(true); }
-  void OnDone() override { delete this; }
+  void OnCancel() override {
+    const rpc::tsan::Reaction reaction(this, rpc::tsan::Edge::kStart);
+    cancelled_->store(true);
+  }
+  void OnDone() override {
+    rpc::tsan::TakeOverAtDone(this);
+    delete this;
+  }
   // The call's --max-inflight slot, released with the call.
   void Hold(rpc::InflightLimiter::Token token) { token_ = std::move(token); }
 
@@ -210,6 +218,9 @@ LlmService::LlmService(grace::llm::LlmScorer* scorer, LlmServiceOptions options,
 grpc::ServerUnaryReactor* LlmService::Score(grpc::CallbackServerContext* context,
                                             const grace::v1::ScoreRequest* request,
                                             grace::v1::ScoreResponse* response) {
+  // Every handler takes what the thread that started the server built, and
+  // hands what it did to the one that shuts it down (TSan, handover_reactor.h).
+  const rpc::HandlerScope handler(this);
   rpc::InflightLimiter::Token token;
   if (grpc::Status admit = limits_.Admit(request->scenes_size(), "scenes", &token); !admit.ok()) {
     return FinishNow(context, admit);
@@ -225,12 +236,13 @@ grpc::ServerUnaryReactor* LlmService::Score(grpc::CallbackServerContext* context
   auto* call = new PooledScore(this, context, std::move(*query), std::move(*score), response);
   call->Hold(std::move(token));
   call->Start();
-  return call;
+  return rpc::HandOverReactor(call);
 }
 
 grpc::ServerUnaryReactor* LlmService::LabelExplanation(grpc::CallbackServerContext* context,
                                                        const grace::v1::LabelExplanationRequest* request,
                                                        grace::v1::LabelExplanationResponse* response) {
+  const rpc::HandlerScope handler(this);
   // Keyword labels (sim, replay) are not a language model's answer either.
   const bool simulated = scorer_->simulated() || scorer_->labels_locally();
   auto label = [this, request, response, simulated](const CallContext& call, grace::llm::WorkerPool* pool) -> Status {
@@ -244,12 +256,13 @@ grpc::ServerUnaryReactor* LlmService::LabelExplanation(grpc::CallbackServerConte
   auto* call = new PooledFunction(this, context, [this, label](const CallContext& c) { return label(c, &pool_); });
   call->Hold(std::move(token));
   call->Start();
-  return call;
+  return rpc::HandOverReactor(call);
 }
 
 grpc::ServerUnaryReactor* LlmService::GetModelInfo(grpc::CallbackServerContext* context,
                                                    const grace::v1::GetModelInfoRequest*,
                                                    grace::v1::ModelInfo* response) {
+  const rpc::HandlerScope handler(this);
   const auto d = scorer_->Describe();
   api::FillModelInfo("llm", d.model_id, d.loaded_at_unix_ms, d.details, response);
   return FinishNow(context, grpc::Status::OK);
@@ -258,6 +271,7 @@ grpc::ServerUnaryReactor* LlmService::GetModelInfo(grpc::CallbackServerContext* 
 grpc::ServerUnaryReactor* LlmService::GetCacheStats(grpc::CallbackServerContext* context,
                                                     const grace::v1::GetCacheStatsRequest*,
                                                     grace::v1::CacheStats* response) {
+  const rpc::HandlerScope handler(this);
   // Counting L2's entries is a query to SQLite or Redis: on the pool.
   auto* call = new PooledFunction(this, context, [this, response](const CallContext&) {
     const auto c = scorer_->CacheStats();
@@ -272,7 +286,7 @@ grpc::ServerUnaryReactor* LlmService::GetCacheStats(grpc::CallbackServerContext*
     return Status::Ok();
   });
   call->Start();
-  return call;
+  return rpc::HandOverReactor(call);
 }
 
 }  // namespace grace::services::llm

@@ -13,6 +13,7 @@ AssessStreamReactor::AssessStreamReactor(Assessor* assessor, grpc::CallbackServe
 }
 
 void AssessStreamReactor::OnReadDone(bool ok) {
+  const rpc::tsan::Reaction reaction(this, rpc::tsan::Edge::kRead);
   if (!ok) {
     bool finish;
     grpc::Status final_status;
@@ -59,6 +60,7 @@ void AssessStreamReactor::OnReadDone(bool ok) {
 }
 
 void AssessStreamReactor::OnWriteDone(bool ok) {
+  const rpc::tsan::Reaction reaction(this, rpc::tsan::Edge::kWrite);
   Entry* write = nullptr;
   bool resume = false;
   bool finish = false;
@@ -152,6 +154,7 @@ grpc::Status AssessStreamReactor::FinalStatus() const {
 // still at the backends keep the reactor alive through their references and
 // start nothing further).
 void AssessStreamReactor::OnCancel() {
+  const rpc::tsan::Reaction reaction(this, rpc::tsan::Edge::kStart);
   cancellation_->Cancel();  // the groups at the backends end now, not at their deadline
   bool finish;
   grpc::Status final_status;

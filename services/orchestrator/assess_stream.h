@@ -18,14 +18,17 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "common/rpc/handover_reactor.h"
 #include "grace/v1/orchestrator.pb.h"
 #include "services/orchestrator/assess_item.h"
 #include "services/orchestrator/assessor.h"
 
 namespace grace::services::orchestrator {
 
+// Its StartRead, StartWrite and Finish tell TSan about gRPC's hand-over
+// (rpc::HandOverBidiReactor); each reaction takes what gRPC orders before it.
 class AssessStreamReactor final
-    : public grpc::ServerBidiReactor<grace::v1::AssessRequest, grace::v1::AssessResponse> {
+    : public rpc::HandOverBidiReactor<grace::v1::AssessRequest, grace::v1::AssessResponse> {
  public:
   // Starts reading; the assessor must outlive the call. token (may be null)
   // is the stream's --max-inflight slot, held until the reactor goes.
@@ -37,7 +40,10 @@ class AssessStreamReactor final
   void OnReadDone(bool ok) override;
   void OnWriteDone(bool ok) override;
   void OnCancel() override;
-  void OnDone() override { Unref(); }
+  void OnDone() override {
+    rpc::tsan::TakeOverAtDone(this);
+    Unref();
+  }
 
  private:
   // One request of the stream, from its read until its answer is written.

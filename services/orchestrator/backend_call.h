@@ -17,6 +17,7 @@
 #include <spdlog/spdlog.h>
 
 #include "common/core/status.h"
+#include "common/rpc/tsan_handover.h"
 #include "common/rpc/request_id.h"
 #include "services/orchestrator/backends.h"
 #include "services/orchestrator/call_scope.h"
@@ -84,6 +85,12 @@ struct BackendModelInfo : BackendMethod<B, grace::v1::GetModelInfoRequest, grace
 // in AssessBatch before).
 template <typename Method>
 struct BackendCall {
+  // User-provided, so that make_shared does not zero the whole object before
+  // constructing it (value-initialisation): every member has an initialiser,
+  // and that memset wrote over the ClientContext's memory on this thread,
+  // which gRPC then reads on its completion thread (a TSan report of gRPC's
+  // own reads, and a wasted 600-byte fill per backend call).
+  BackendCall() {}  // NOLINT(modernize-use-equals-default): = default would value-initialise
   // First member, so destroyed last: whichever thread drops the last
   // reference (the callback, a client cancel, ~Backends) frees the context
   // while the token still keeps the channels alive.
@@ -147,9 +154,14 @@ void Invoke(Backends& backends, const CallScope& scope, std::shared_ptr<BackendC
                            done);
     }
   }
+  // gRPC runs a unary callback call's callback once the call has completed,
+  // after it has sent the request that this thread wrote: the call (and
+  // what this thread did before) is the callback's from its first line.
+  rpc::tsan::HandOver(raw, rpc::tsan::Edge::kStart);
   Method::Start(backends, &raw->context, &raw->request, &raw->response,
                 [&backends, begin, call = std::move(call), done = std::move(done),
                  request_id = scope.request_id](grpc::Status status) mutable {
+                  rpc::tsan::TakeOver(call.get(), rpc::tsan::Edge::kStart);
                   backends.Observe(Method::kBackend, status.error_code(), Clock::now() - begin);
                   call->code = status.error_code();
                   const rpc::ScopedRequestId mark(request_id);

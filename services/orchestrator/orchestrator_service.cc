@@ -6,6 +6,7 @@
 
 #include "common/api/convert.h"
 #include "common/rpc/grpc_status.h"
+#include "common/rpc/handover_reactor.h"
 #include "common/rpc/request_id.h"
 #include "common/rpc/transport_security.h"
 #include "services/orchestrator/assess_stream.h"
@@ -21,20 +22,31 @@ int64_t NowUnixMs() {
 }
 
 // A stream refused before it started (--max-inflight).
-class RefusedStream final : public grpc::ServerBidiReactor<grace::v1::AssessRequest, grace::v1::AssessResponse> {
+class RefusedStream final
+    : public rpc::HandOverBidiReactor<grace::v1::AssessRequest, grace::v1::AssessResponse> {
  public:
   explicit RefusedStream(const grpc::Status& status) { Finish(status); }
-  void OnDone() override { delete this; }
+  void OnDone() override {
+    rpc::tsan::TakeOverAtDone(this);
+    delete this;
+  }
 };
 
 // A unary call whose backend calls are cancelled when the client cancels
 // or its deadline passes (gRPC's DefaultReactor offers no OnCancel).
-class CancellableUnary final : public grpc::ServerUnaryReactor {
+// Its Finish tells TSan about gRPC's hand-over (rpc::HandOverUnaryReactor).
+class CancellableUnary final : public rpc::HandOverUnaryReactor {
  public:
   CancellableUnary() : cancellation_(std::make_shared<CallCancellation>()) {}
   const std::shared_ptr<CallCancellation>& cancellation() const { return cancellation_; }
-  void OnCancel() override { cancellation_->Cancel(); }
-  void OnDone() override { delete this; }
+  void OnCancel() override {
+    const rpc::tsan::Reaction reaction(this, rpc::tsan::Edge::kStart);
+    cancellation_->Cancel();
+  }
+  void OnDone() override {
+    rpc::tsan::TakeOverAtDone(this);
+    delete this;
+  }
 
  private:
   std::shared_ptr<CallCancellation> cancellation_;
@@ -111,34 +123,38 @@ OrchestratorService::OrchestratorService(std::unique_ptr<Backends> backends, Ass
 grpc::ServerUnaryReactor* OrchestratorService::Assess(grpc::CallbackServerContext* context,
                                                       const grace::v1::AssessRequest* request,
                                                       grace::v1::AssessResponse* response) {
+  // Every handler takes what the thread that started the server built, and
+  // hands what it did to the one that shuts it down (TSan, handover_reactor.h).
+  const rpc::HandlerScope handler(this);
   auto* reactor = new CancellableUnary();
   const CallScope scope = ScopeFor(*context, assessor_.DeadlineFor(*context), reactor->cancellation());
   rpc::InflightLimiter::Token token;
   if (grpc::Status refused = Admit(*context, 1, &token); !refused.ok()) {
     reactor->Finish(grpc::Status(refused.error_code(), refused.error_message() + rpc::RequestIdSuffix(scope.request_id)));
-    return reactor;
+    return rpc::HandOverReactor(reactor);
   }
   auto item = std::make_shared<AssessItem>();
   item->request = request;
   item->response = response;
   assessor_.Run({item.get()}, scope, [reactor, item, token] { reactor->Finish(rpc::ToGrpc(item->status)); });
-  return reactor;
+  return rpc::HandOverReactor(reactor);
 }
 
 grpc::ServerUnaryReactor* OrchestratorService::AssessBatch(grpc::CallbackServerContext* context,
                                                            const grace::v1::AssessBatchRequest* request,
                                                            grace::v1::AssessBatchResponse* response) {
+  const rpc::HandlerScope handler(this);
   auto* reactor = new CancellableUnary();
   const CallScope scope = ScopeFor(*context, assessor_.DeadlineFor(*context), reactor->cancellation());
   const int n = request->requests_size();
   if (const Status limit = rpc::CheckBatchItems(n, assessor_.options().max_batch_items, "requests"); !limit.ok()) {
     reactor->Finish(rpc::ToGrpc(limit));
-    return reactor;
+    return rpc::HandOverReactor(reactor);
   }
   rpc::InflightLimiter::Token token;
   if (grpc::Status refused = Admit(*context, n, &token); !refused.ok()) {
     reactor->Finish(grpc::Status(refused.error_code(), refused.error_message() + rpc::RequestIdSuffix(scope.request_id)));
-    return reactor;
+    return rpc::HandOverReactor(reactor);
   }
   auto items = std::make_shared<std::vector<AssessItem>>(static_cast<size_t>(n));
   response->mutable_responses()->Reserve(n);
@@ -150,23 +166,26 @@ grpc::ServerUnaryReactor* OrchestratorService::AssessBatch(grpc::CallbackServerC
   }
   // A failed scene is an error inside its answer; the call itself succeeds.
   assessor_.RunChunked(std::move(pointers), scope, [reactor, items, token] { reactor->Finish(grpc::Status::OK); });
-  return reactor;
+  return rpc::HandOverReactor(reactor);
 }
 
 grpc::ServerBidiReactor<grace::v1::AssessRequest, grace::v1::AssessResponse>* OrchestratorService::AssessStream(
     grpc::CallbackServerContext* context) {
+  const rpc::HandlerScope handler(this);
   CallScope scope = ScopeFor(*context, assessor_.DeadlineFor(*context), nullptr);
   rpc::InflightLimiter::Token token;
   if (grpc::Status refused = Admit(*context, 1, &token); !refused.ok()) {
-    return new RefusedStream(
-        grpc::Status(refused.error_code(), refused.error_message() + rpc::RequestIdSuffix(scope.request_id)));
+    return rpc::HandOverReactor(new RefusedStream(
+        grpc::Status(refused.error_code(), refused.error_message() + rpc::RequestIdSuffix(scope.request_id))));
   }
-  return new AssessStreamReactor(&assessor_, context, std::move(token), std::move(scope.request_id));
+  return rpc::HandOverReactor(
+      new AssessStreamReactor(&assessor_, context, std::move(token), std::move(scope.request_id)));
 }
 
 grpc::ServerUnaryReactor* OrchestratorService::Explain(grpc::CallbackServerContext* context,
                                                        const grace::v1::ExplainScoresRequest* request,
                                                        grace::v1::ExplainScoresResponse* response) {
+  const rpc::HandlerScope handler(this);
   auto* reactor = new CancellableUnary();
   CallScope scope = ScopeFor(*context, assessor_.DeadlineFor(*context), reactor->cancellation());
   ExplainScores(*backends_, *request, scope, response, [reactor, id = scope.request_id](const Status& status) {
@@ -174,13 +193,17 @@ grpc::ServerUnaryReactor* OrchestratorService::Explain(grpc::CallbackServerConte
                                 : grpc::Status(static_cast<grpc::StatusCode>(status.code()),
                                                status.message() + rpc::RequestIdSuffix(id)));
   });
-  return reactor;
+  return rpc::HandOverReactor(reactor);
 }
 
 grpc::ServerUnaryReactor* OrchestratorService::GetModelInfo(grpc::CallbackServerContext* context,
                                                             const grace::v1::GetModelInfoRequest*,
                                                             grace::v1::ModelInfo* response) {
-  auto* reactor = context->DefaultReactor();
+  const rpc::HandlerScope handler(this);
+  // Not the DefaultReactor: the answer is written and finished from a
+  // backend callback, and gRPC frees it after OnDone, which only a reactor
+  // of ours can take over (TSan, handover_reactor.h).
+  auto* reactor = new CancellableUnary();
   // Any known client may ask what is served; the details (backend
   // addresses, LLM endpoint, cache) are for operators (permission admin).
   const bool details = rpc::CallerOf(*context).Has(security::Permission::kAdmin);
@@ -189,12 +212,13 @@ grpc::ServerUnaryReactor* OrchestratorService::GetModelInfo(grpc::CallbackServer
                      if (!details) response->mutable_details()->clear();
                      reactor->Finish(grpc::Status::OK);
                    });
-  return reactor;
+  return rpc::HandOverReactor(reactor);
 }
 
 grpc::ServerUnaryReactor* OrchestratorService::ForgetUser(grpc::CallbackServerContext* context,
                                                           const grace::v1::ForgetUserRequest* request,
                                                           grace::v1::ForgetUserResponse* response) {
+  const rpc::HandlerScope handler(this);
   auto* reactor = context->DefaultReactor();
   auto removed = interaction_->Forget(request->user_id());
   if (removed.ok()) response->set_removed(*removed);
@@ -205,6 +229,7 @@ grpc::ServerUnaryReactor* OrchestratorService::ForgetUser(grpc::CallbackServerCo
 grpc::ServerUnaryReactor* OrchestratorService::ListMemory(grpc::CallbackServerContext* context,
                                                           const grace::v1::ListMemoryRequest* request,
                                                           grace::v1::ListMemoryResponse* response) {
+  const rpc::HandlerScope handler(this);
   auto* reactor = context->DefaultReactor();
   auto records = interaction_->List(request->user_id());
   if (records.ok()) {

@@ -23,6 +23,28 @@ if(GRACE_TSAN)
   # The suite's suppressions stay on: they must not hide a race in project code.
   set_tests_properties(sanitizer_canary_tsan PROPERTIES TIMEOUT 60 LABELS sanitizer_canary
                        ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1:ignore_noninstrumented_modules=1:suppressions=${PROJECT_SOURCE_DIR}/tests/sanitizer/tsan.supp")
+  # The same kind of race inside gRPC's callbacks: a real rpc::Server whose
+  # handler (two unary calls) or reactor (two streams), or the completion
+  # callbacks of two client calls, race on project data,
+  # with the hand-over annotations (common/rpc/handover_reactor.h) in place.
+  # Proves that the annotations order each call after its own hand-overs only
+  # and that tsan.supp hides nothing under gRPC's callback frames.
+  add_executable(sanitizer_canary_handler_race canary_handler_race.cc)
+  target_link_libraries(sanitizer_canary_handler_race PRIVATE grace_rpc grace_proto)
+  foreach(mode handler reaction client)
+    if(mode STREQUAL "handler")
+      set(planted PlantedHandlerRace)
+    elseif(mode STREQUAL "reaction")
+      set(planted PlantedReactionRace)
+    else()
+      set(planted PlantedClientRace)
+    endif()
+    add_test(NAME sanitizer_canary_tsan_${mode}
+             COMMAND sh ${check} $<TARGET_FILE:sanitizer_canary_handler_race> "ThreadSanitizer: data race" ${planted}
+                     ${mode})
+    set_tests_properties(sanitizer_canary_tsan_${mode} PROPERTIES TIMEOUT 120 LABELS sanitizer_canary
+                         ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1:ignore_noninstrumented_modules=1:suppressions=${PROJECT_SOURCE_DIR}/tests/sanitizer/tsan.supp")
+  endforeach()
   # Not a canary, it must pass; labelled sanitizer_canary so that every TSan
   # run (which selects that label) includes it.
   add_executable(sanitizer_protobuf_map_abi protobuf_map_abi.cc)

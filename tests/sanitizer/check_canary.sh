@@ -1,9 +1,11 @@
 #!/bin/sh
-# check_canary.sh BINARY REPORT FUNCTION: passes when BINARY exits non-zero
-# and its output holds the sanitizer's REPORT line and a stack frame naming
-# FUNCTION (the planted defect, not something else going wrong).
+# check_canary.sh BINARY REPORT FUNCTION [ARG...]: passes when BINARY (run
+# with the ARGs) exits non-zero and its output holds the sanitizer's REPORT
+# line and a stack frame naming FUNCTION (the planted defect, not something
+# else going wrong).
 bin=$1 report=$2 fn=$3
-out=$("$bin" 2>&1)
+shift 3
+out=$("$bin" "$@" 2>&1)
 rc=$?
 printf '%s\n' "$out" | head -40
 if [ "$rc" -eq 0 ]; then

@@ -24,6 +24,14 @@ using ::testing::HasSubstr;
 using testing::FakeOpenAiServer;
 using Mode = FakeOpenAiServer::Mode;
 
+// A timing input of a test (a deadline, an attempt's timeout, a server's
+// delay), scaled like the bounds (GRACE_TEST_TIME_SCALE, 1 in the normal
+// suite): under TSan a request takes several times longer to reach the fake
+// server, and a 300 ms deadline would pass before it does. Inputs and bounds
+// scale together, so every test keeps its proportions (a deadline inside the
+// attempt's timeout, a Retry-After beyond the deadline).
+int ScaledInput(int ms) { return static_cast<int>(grace::test_time::ScaledMs(ms)); }
+
 class OpenAiBackendTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -45,8 +53,8 @@ class OpenAiBackendTest : public ::testing::Test {
 
   static HttpOptions Fast() {
     HttpOptions o;
-    o.connect_timeout_ms = 1000;
-    o.total_timeout_ms = 2000;
+    o.connect_timeout_ms = ScaledInput(1000);
+    o.total_timeout_ms = ScaledInput(2000);
     o.max_retries = 2;
     o.backoff_initial_ms = 10;
     o.backoff_max_ms = 50;
@@ -119,10 +127,10 @@ TEST(TokenLetterTest, ToleratedForms) {
 }
 
 TEST_F(OpenAiBackendTest, SlowAnswerTimesOutAfterRetries) {
-  server_.set_slow_ms(600);
+  server_.set_slow_ms(ScaledInput(600));
   server_.SetMode(Mode::kSlow);
   HttpOptions o = Fast();
-  o.total_timeout_ms = 150;
+  o.total_timeout_ms = ScaledInput(150);
   o.max_retries = 1;
   auto b = Make(true, o);
   auto t = Ask(*b, "chat-letter");
@@ -144,15 +152,16 @@ TEST_F(OpenAiBackendTest, CallDeadlineBoundsTheAttemptAndStopsRetrying) {
   auto b = Make(true);  // 2 s per attempt, 2 retries
   const PromptTemplate* t = *FindPromptTemplate("chat-letter");
   prompt_ = t->Build(scene_, core::Action::kCarryDrinks);
-  const CallContext call = CallContext::WithTimeout(std::chrono::milliseconds(300));
+  const int deadline_ms = ScaledInput(300);  // inside the attempt's 2 s (scaled alike)
+  const CallContext call = CallContext::WithTimeout(std::chrono::milliseconds(deadline_ms));
   const auto start = std::chrono::steady_clock::now();
   auto r = b->Query({&prompt_, t->form, kScoreLetters, &scene_, core::Action::kCarryDrinks, &call});
   const double ms = MsSince(start);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kDeadlineExceeded);
   EXPECT_THAT(r.status().message(), HasSubstr("at the call's deadline"));
-  EXPECT_GE(ms, 290);
-  EXPECT_LT(ms, grace::test_time::ScaledMs(600));
+  EXPECT_GE(ms, deadline_ms - 10);
+  EXPECT_LT(ms, deadline_ms + grace::test_time::ScaledMs(300));
   EXPECT_EQ(server_.requests(), 1);
   for (int i = 0; i < 100 && server_.abandoned() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_EQ(server_.abandoned(), 1);
@@ -187,12 +196,13 @@ TEST_F(OpenAiBackendTest, CancelledCallStopsTheTransfer) {
 
 // A retry whose backoff would end after the deadline is not made.
 TEST_F(OpenAiBackendTest, NoRetryThatCannotFinishBeforeTheDeadline) {
-  server_.set_retry_after("1");
+  // Retry-After (whole seconds) stays beyond the deadline at any scale.
+  server_.set_retry_after(std::to_string(static_cast<int>(std::ceil(grace::test_time::TimeScale()))));
   server_.SetMode(Mode::kTooManyRequests);
   auto b = Make(true);
   const PromptTemplate* t = *FindPromptTemplate("chat-letter");
   prompt_ = t->Build(scene_, core::Action::kCarryDrinks);
-  const CallContext call = CallContext::WithTimeout(std::chrono::milliseconds(500));
+  const CallContext call = CallContext::WithTimeout(std::chrono::milliseconds(ScaledInput(500)));
   const auto start = std::chrono::steady_clock::now();
   auto r = b->Query({&prompt_, t->form, kScoreLetters, &scene_, core::Action::kCarryDrinks, &call});
   ASSERT_FALSE(r.ok());
@@ -203,10 +213,10 @@ TEST_F(OpenAiBackendTest, NoRetryThatCannotFinishBeforeTheDeadline) {
 }
 
 TEST_F(OpenAiBackendTest, SlowOnceThenRetrySucceeds) {
-  server_.set_slow_ms(600);
+  server_.set_slow_ms(ScaledInput(600));
   server_.SetMode(Mode::kSlow, 1);
   HttpOptions o = Fast();
-  o.total_timeout_ms = 300;
+  o.total_timeout_ms = ScaledInput(300);
   auto b = Make(true, o);
   auto t = Ask(*b, "chat-letter");
   ASSERT_TRUE(t.ok()) << t.status().ToString();

@@ -15,6 +15,7 @@
 #include "common/data/mannersdb.h"
 #include "common/data/twin.h"
 #include "common/llm/scorer.h"
+#include "common/rpc/handover_reactor.h"
 #include "services/llm/llm_service.h"
 #include "tests/services/llm/fake_openai_server.h"
 
@@ -38,11 +39,15 @@ class Running {
     int port = 0;
     b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
     b.RegisterService(&service_);
+    rpc::HandOverToHandlers(&service_);  // as rpc::Server::Start does (TSan, handover_reactor.h)
     server_ = b.BuildAndStart();
     stub_ = grace::v1::LlmService::NewStub(
         grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
   }
-  ~Running() { server_->Shutdown(std::chrono::system_clock::now()); }
+  ~Running() {
+    server_->Shutdown(std::chrono::system_clock::now());
+    rpc::TakeOverAfterShutdown(&service_);  // the handlers have finished (TSan)
+  }
 
   grpc::Status Score(const grace::v1::ScoreRequest& req, grace::v1::ScoreResponse* resp,
                      std::chrono::milliseconds deadline = std::chrono::seconds(30)) {

@@ -17,6 +17,7 @@
 
 #include "common/api/convert.h"
 #include "common/core/schema.h"
+#include "common/rpc/handover_reactor.h"
 #include "grace/v1/gate.grpc.pb.h"
 #include "grace/v1/llm.grpc.pb.h"
 
@@ -151,14 +152,17 @@ class FakeLlm final : public grace::v1::LlmService::Service {
 struct LoopbackServer {
   std::unique_ptr<grpc::Server> server;
   int port = 0;
-  explicit LoopbackServer(grpc::Service* service) {
+  grpc::Service* service;
+  explicit LoopbackServer(grpc::Service* s) : service(s) {
     grpc::ServerBuilder builder;
     builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
     builder.RegisterService(service);
+    rpc::HandOverToHandlers(service);  // as rpc::Server::Start does (TSan, handover_reactor.h)
     server = builder.BuildAndStart();
   }
   ~LoopbackServer() {
     server->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(100));
+    rpc::TakeOverAfterShutdown(service);  // the handlers have finished (TSan)
   }
   std::string target() const { return "127.0.0.1:" + std::to_string(port); }
 };

@@ -356,29 +356,33 @@ TEST_F(OrchestratorTest, ClientDeadlinePropagatesToTheBackends) {
   StartOrchestrator();
   AssessResponse warm;
   ASSERT_TRUE(Assess(Request("c0"), &warm).ok());
-  gate_.delay_ms = 2000;
+  // The bound and the gate's delay grow together under the sanitizers
+  // (time_scale.h), so the bound still tells a propagated deadline from a
+  // wait for the gate.
+  gate_.delay_ms = static_cast<int>(grace::test_time::ScaledMs(2000));
   const auto begin = std::chrono::steady_clock::now();
   AssessResponse resp;
   const grpc::Status s = Assess(Request("c1"), &resp, 200ms);
-  const auto took = std::chrono::steady_clock::now() - begin;
+  const double took = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
   EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
-  EXPECT_LT(took, 600ms);
+  EXPECT_LT(took, grace::test_time::ScaledMs(600));
   gate_.delay_ms = 0;
 }
 
 TEST_F(OrchestratorTest, BackendTimeoutAppliesWhenTheClientSetsNoDeadline) {
   AssessOptions options;
-  options.backend_timeout = 200ms;
+  // Scaled: under TSan even the gate's answer can take 200 ms (time_scale.h).
+  options.backend_timeout = std::chrono::milliseconds(static_cast<int64_t>(grace::test_time::ScaledMs(200)));
   StartOrchestrator(options);
-  llm_.delay_ms = 2000;
+  llm_.delay_ms = static_cast<int>(grace::test_time::ScaledMs(2000));  // scaled with the bound, as above
   const auto begin = std::chrono::steady_clock::now();
   grpc::ClientContext ctx;  // no deadline
   AssessResponse resp;
   const grpc::Status s = stub_->Assess(&ctx, Request("c1"), &resp);
-  const auto took = std::chrono::steady_clock::now() - begin;
+  const double took = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
   EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
   EXPECT_NE(s.error_message().find("llm backend (--llm"), std::string::npos) << s.error_message();
-  EXPECT_LT(took, 1000ms);
+  EXPECT_LT(took, grace::test_time::ScaledMs(1000));
   llm_.delay_ms = 0;
 }
 
@@ -538,7 +542,9 @@ TEST_F(OrchestratorTest, BatchOfInvalidItemsInTinyChunksDoesNotRecurse) {
   for (int i = 0; i < kItems; ++i) req.add_requests();  // no scene: INVALID_ARGUMENT each
   grace::v1::AssessBatchResponse resp;
   grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + 60s);
+  // 200,000 items take several times longer under TSan (time_scale.h).
+  ctx.set_deadline(std::chrono::system_clock::now() +
+                   std::chrono::milliseconds(static_cast<int64_t>(grace::test_time::ScaledMs(60000))));
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(-1);  // 200,000 error answers are ~10 MB
   auto stub = grace::v1::OrchestratorService::NewStub(
