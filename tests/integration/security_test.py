@@ -93,10 +93,9 @@ def first_scene(annotations):
 
 def issue_server_cert(certs, service, out_cert, out_key):
     """A new certificate for `service`, signed by the stack's CA, with the
-    same names as the one grace certs made."""
+    same names and key as the one grace certs made."""
     from cryptography import x509
     from cryptography.hazmat.primitives import hashes, serialization
-    from cryptography.hazmat.primitives.asymmetric import ec
     from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
     import ipaddress
 
@@ -104,7 +103,15 @@ def issue_server_cert(certs, service, out_cert, out_key):
     ca_key = serialization.load_pem_private_key(read(os.path.join(certs, "ca.key")), password=None)
     old = x509.load_pem_x509_certificate(read(os.path.join(certs, service + ".crt")))
     sans = old.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
-    key = ec.generate_private_key(ec.SECP256R1())
+    # Renewed on the service's own key: only the certificate file changes.
+    # gRPC's file watcher reads key and certificate atomically only when they
+    # are updated atomically (grpcpp/security/tls_certificate_provider.h); a
+    # new key in a second file leaves a moment in which it can read the new
+    # key with the old certificate, and the server then refuses every
+    # handshake until the next refresh ("Handshaker factory creation failed",
+    # seen when the test ran slowly under ASan). A new key needs a directory
+    # swap, which is not what this test is about.
+    key = serialization.load_pem_private_key(read(out_key), password=None)
     now = datetime.datetime.utcnow()
     cert = (x509.CertificateBuilder()
             .subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "grace-" + service + " (rotated)")]))
@@ -120,15 +127,11 @@ def issue_server_cert(certs, service, out_cert, out_key):
             .add_extension(x509.ExtendedKeyUsage([ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]),
                            critical=False)
             .sign(ca_key, hashes.SHA256()))
-    # Key first, then the certificate, each replaced atomically (as a
-    # certificate manager does): the watcher reloads the pair together.
-    for path, data in ((out_key, key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
-                                                   serialization.NoEncryption())),
-                       (out_cert, cert.public_bytes(serialization.Encoding.PEM))):
-        with open(path + ".tmp", "wb") as f:
-            f.write(data)
-        os.chmod(path + ".tmp", 0o600)
-        os.replace(path + ".tmp", path)
+    # Replaced atomically (as a certificate manager does).
+    with open(out_cert + ".tmp", "wb") as f:
+        f.write(cert.public_bytes(serialization.Encoding.PEM))
+    os.chmod(out_cert + ".tmp", 0o600)
+    os.replace(out_cert + ".tmp", out_cert)
     return cert.public_bytes(serialization.Encoding.DER)
 
 
@@ -281,15 +284,19 @@ def rotation(state, certs, data, logs, env):
     new_der = issue_server_cert(certs, "orchestrator", os.path.join(certs, "orchestrator.crt"),
                                 os.path.join(certs, "orchestrator.key"))
     seen = False
-    deadline = time.time() + 20
-    while time.time() < deadline:
-        if served_certificate(port, certs) == new_der:
-            seen = True
-            break
-        time.sleep(0.2)
-    time.sleep(1.5)  # the orchestrator's own client side (same file) reloads too
-    stop.set()
-    worker.join()
+    try:
+        deadline = time.time() + 20
+        while time.time() < deadline:
+            if served_certificate(port, certs) == new_der:
+                seen = True
+                break
+            time.sleep(0.2)
+        time.sleep(1.5)  # the orchestrator's own client side (same file) reloads too
+    finally:
+        # A failed probe must end the test, not leave the batches running
+        # until ctest's timeout.
+        stop.set()
+        worker.join()
     check(before != new_der and seen, "new connections see the replaced server certificate")
     check(len(results) >= 2 and all(rc == 0 and failed == 0 for rc, failed in results),
           "no failed call in %d batches during the rotation: %s" % (len(results), results))
