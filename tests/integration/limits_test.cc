@@ -9,6 +9,7 @@
 #include <chrono>
 #include <thread>
 
+#include "tests/common/core/time_scale.h"
 #include "tests/integration/test_support.h"
 #include "tools/grace/client/batch_runner.h"
 #include "tools/grace/client/process.h"
@@ -63,10 +64,19 @@ TEST(Limits, ThreeMillionEmptyRequestsFailFastAndTheProcessStaysSmall) {
   EXPECT_TRUE(s.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED ||
               s.error_code() == grpc::StatusCode::INVALID_ARGUMENT)
       << s.error_code() << " " << s.error_message();
-  EXPECT_LT(took, 1s) << std::chrono::duration<double>(took).count() << " s";
+  // 1 s, scaled under the sanitizers (tests/common/core/time_scale.h).
+  const double took_ms = std::chrono::duration<double, std::milli>(took).count();
+  EXPECT_LT(took_ms, test_time::ScaledMs(1000)) << took_ms << " ms";
   const int64_t rss = client::ResidentBytes((*orch)->pid());
   EXPECT_GT(rss, 0);
+#if !defined(__SANITIZE_ADDRESS__)
+  // Not under ASan: there resident memory is mostly ASan's own (shadow
+  // memory, the quarantine that holds freed blocks back), about 200 MiB
+  // here, so the bound would measure the sanitizer (the soak test is left
+  // out of the ASan suite for the same reason). The refusal and its speed
+  // are still checked there.
   EXPECT_LT(rss, 100 << 20) << "orchestrator RSS " << rss / (1 << 20) << " MiB";
+#endif
   std::cout << "probe: " << s.error_code() << " after " << std::chrono::duration<double, std::milli>(took).count()
             << " ms, orchestrator RSS " << rss / 1024 << " KiB: " << s.error_message() << "\n";
 

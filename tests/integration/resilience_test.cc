@@ -17,6 +17,7 @@
 #include "grace/v1/gate.grpc.pb.h"
 #include "tests/integration/test_support.h"
 #include "tools/grace/client/batch_runner.h"
+#include "tests/common/core/time_scale.h"
 #include "tools/grace/client/scene_file.h"
 #include "tools/grace/client/process.h"
 
@@ -253,9 +254,11 @@ TEST(Shutdown, SigtermUnderLoadAnswersOrRefusesAndCancelsNoCallItStarted) {
             // CANCELLED, never having started it. Such a call is refused, not
             // dropped: it came after the drain had refused calls and ended at
             // once. A call the orchestrator was working on must never end so.
-            const bool refused_at_shutdown = s.error_code() == grpc::StatusCode::CANCELLED &&
-                                             call_start > first_refusal.load() &&
-                                             call_end - call_start < std::chrono::milliseconds(100);
+            // "At once" is 100 ms, scaled under the sanitizers (time_scale.h):
+            // under ASan on a loaded machine such a call took 211 ms.
+            const bool refused_at_shutdown =
+                s.error_code() == grpc::StatusCode::CANCELLED && call_start > first_refusal.load() &&
+                call_end - call_start < std::chrono::duration<double, std::milli>(test_time::ScaledMs(100));
             if (refused_at_shutdown) {
               ++cancelled_at_shutdown;
             } else {
