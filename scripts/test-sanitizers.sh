@@ -2,11 +2,12 @@
 # The sanitizer suites (README "Proof of robustness"), run by .ci/run after
 # scripts/test.sh.
 #   bash scripts/test-sanitizers.sh [asan|tsan|all|ci|ci-asan|ci-tsan]     (default all)
-# ci: both suites, each on its CI subset below (asan_ci_tests, tsan_ci_tests):
-#     the binaries whose full run under the sanitizer has been seen free of
-#     reports, so that CI stays green and inside its hour (README "Proof of
-#     robustness" says what is left out and why). asan/tsan/all: everything.
-# ci-asan, ci-tsan: one suite on its CI subset.
+# ci: both suites; ASan + UBSan on the whole suite (as asan), TSan on its CI
+#     subset below (tsan_ci_tests): the binaries whose full run under TSan
+#     has been seen free of reports, so that CI stays green and inside its
+#     hour (README "Proof of robustness" says what is left out and why).
+#     asan/tsan/all: everything.
+# ci-asan, ci-tsan: one suite as ci runs it.
 # asan: AddressSanitizer + UBSan build in build-asan (GRACE_ASAN_BUILD_DIR),
 #       the whole ctest suite minus the exclusions below.
 # tsan: ThreadSanitizer build in build-tsan (GRACE_TSAN_BUILD_DIR) of only
@@ -25,14 +26,12 @@ case "$what" in asan|tsan|all|ci|ci-asan|ci-tsan) ;; *) echo "usage: $0 [asan|ts
 scope=full
 case "$what" in ci*) scope=ci ;; esac
 
-# The CI subsets, by test binary (see the usage above). Grow them as full
+# ASan + UBSan has no CI subset any more: its whole suite (the fuzz corpus
+# replays, label fuzz, among it: they are built in build-asan with gcc's
+# sanitizers, on the libraries the other tests build anyway) ran clean twice
+# (README "Proof of robustness"), so ci-asan is asan.
+# The TSan CI subset, by test binary (see the usage above). Grow it as full
 # runs of more binaries come out clean.
-asan_ci_tests=(core_test rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_prompt_test
-  llm_prompt_key_memo_test llm_labeller_test llm_redis_cache_test llm_openai_backend_test llm_cache_key_test
-  api_test api_convert_test data_csv_test data_test security_test security_redaction_test memory_test
-  store_spec_test gate_service_test autoencoder_service_test llm_service_test orchestrator_service_test
-  orchestrator_ask_rate_test cpu_affinity_test data_llm_results_test data_sim_llm_test ml_rbf_kernel_test nn_layers_test
-  ml_gate_test rpc_transport_security_test grace_model_test score_cv_test)
 tsan_ci_tests=(rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_redis_cache_test
   llm_prompt_key_memo_test llm_labeller_test llm_prompt_test)
 # Not yet in it although it leaves no TSan report: llm_openai_backend_test,
@@ -72,14 +71,9 @@ check_logs() {
 run_asan() {
   local build=${GRACE_ASAN_BUILD_DIR:-$repo/build-asan}
   local t0=$SECONDS
-  # Benchmarks are not tests: not built.
-  local targets="" select=()
-  if [ "$scope" = ci ]; then
-    targets="${asan_ci_tests[*]} sanitizer_canary_uaf"
-    select=(-L "$(label_pattern "${asan_ci_tests[@]}")")
-  fi
+  # Everything but the benchmarks (not tests), in ci too.
   GRACE_BUILD_DIR=$build GRACE_CMAKE_ARGS="-DGRACE_SANITIZE=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
-    GRACE_BUILD_TARGETS="$targets" bash "$repo/scripts/setup.sh" || return 1
+    GRACE_BUILD_TARGETS="" bash "$repo/scripts/setup.sh" || return 1
   echo "asan: build took $((SECONDS - t0)) s"
   local logs=$build/sanitizer-logs
   rm -rf "$logs" && mkdir -p "$logs"
@@ -99,7 +93,7 @@ run_asan() {
     export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:log_path=$logs/asan:detect_stack_use_after_return=0${GRACE_ASAN_OPTIONS:+:$GRACE_ASAN_OPTIONS}"
     export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_path=$logs/ubsan"
     export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
-    ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -LE containers -E "$exclude" "${select[@]}"
+    ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -LE containers -E "$exclude"
   ) || rc=1
   echo "asan: tests took $((SECONDS - t1)) s"
   check_canary_registered "$build" asan sanitizer_canary_asan || rc=1
