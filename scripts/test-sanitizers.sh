@@ -33,6 +33,14 @@ asan_ci_tests=(core_test rpc_test llm_worker_pool_test llm_rate_limiter_test llm
   store_spec_test gate_service_test autoencoder_service_test llm_service_test orchestrator_service_test
   orchestrator_ask_rate_test cpu_affinity_test data_llm_results_test data_sim_llm_test ml_rbf_kernel_test nn_layers_test
   ml_gate_test rpc_transport_security_test grace_model_test score_cv_test)
+# The fuzz corpus replays (ctest label fuzz) join the ASan CI subset: every
+# committed corpus goes through its parser under ASan + UBSan on each
+# submission (11 compiles on libraries the subset builds anyway).
+asan_ci_fuzz_replays=(autoencoder_artifact gate_artifact l2_record mannersdb_csv openai_chat openai_completions
+  own_csv own_jsonl proto_request replay)
+# The whole suite under ASan (`asan`: the 27 integration tests, eval, batch,
+# twin, interactive, llm_process) has run clean, but its cold build and test
+# time do not fit CI's hour beside the rest (README "Proof of robustness").
 tsan_ci_tests=(rpc_test rpc_transport_security_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test
   llm_redis_cache_test llm_prompt_key_memo_test llm_labeller_test llm_prompt_test llm_openai_backend_test
   gate_service_test llm_service_test autoencoder_service_test orchestrator_service_test orchestrator_ask_rate_test)
@@ -74,7 +82,9 @@ run_asan() {
   local targets="" select=()
   if [ "$scope" = ci ]; then
     targets="${asan_ci_tests[*]} sanitizer_canary_uaf"
-    select=(-L "$(label_pattern "${asan_ci_tests[@]}")")
+    local f
+    for f in "${asan_ci_fuzz_replays[@]}"; do targets+=" fuzz_${f}_replay"; done
+    select=(-L "$(label_pattern "${asan_ci_tests[@]}" fuzz)")
   fi
   GRACE_BUILD_DIR=$build GRACE_CMAKE_ARGS="-DGRACE_SANITIZE=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
     GRACE_BUILD_TARGETS="$targets" bash "$repo/scripts/setup.sh" || return 1
