@@ -126,16 +126,19 @@ struct Triple {
   bool complete() const { return !std::isnan(rmse) && !std::isnan(pcc) && !std::isnan(ccc); }
 };
 
+// A section rendered from a result whose twin statistics were never filled.
+DerivedSection NotComputed(DerivedSection d) {
+  d.paragraphs.push_back("Not computed: the twin's statistics are unknown (render with `--render-only`).");
+  return d;
+}
+
 }  // namespace
 
 DerivedSection SpreadSection(const ReproduceResult& r) {
   DerivedSection d;
   d.title = "CCC and the spread of the predictions (Table III, twin; derived from the triples, no retraining)";
   const TwinStatistics& st = r.twin_statistics;
-  if (!st.known()) {
-    d.paragraphs.push_back("Not computed: the twin's statistics are unknown (render with `--render-only`).");
-    return d;
-  }
+  if (!st.known()) return NotComputed(std::move(d));
   // The triples, in row order: item "X RMSE" / "X PCC" / "X CCC".
   std::vector<std::string> order;
   std::map<std::string, std::pair<Triple, Triple>> by_model;  // paper, ours
@@ -244,10 +247,7 @@ DerivedSection FigureThreeNote(const ReproduceResult& r) {
   DerivedSection d;
   d.title = "Fig. 3, vector C (why the twin reads \"available\")";
   const TwinStatistics& st = r.twin_statistics;
-  if (!st.known()) {
-    d.paragraphs.push_back("Not computed: the twin's statistics are unknown (render with `--render-only`).");
-    return d;
-  }
+  if (!st.known()) return NotComputed(std::move(d));
   const auto params = data::TwinParameters();
   const int human = static_cast<int>(core::Category::kHumanState);
   const double published = paper::kFigureThree[2].top[0].probability;  // C: human_state busy

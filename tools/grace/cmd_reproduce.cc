@@ -60,11 +60,20 @@ Status WriteReport(const ReproduceArgs& a, const std::string& out, const eval::R
 
 // Reads DIR/report.json; the twin's statistics that an older file lacks are
 // computed again from the twin it names (no training).
+// A full run's report.json is about 90 KB; anything far larger is not one.
+constexpr std::uintmax_t kMaxReportJsonBytes = 16u << 20;
+
 Status RenderOnly(const ReproduceArgs& a) {
   const std::string path = (fs::path(a.render_only) / "report.json").string();
-  std::ifstream in(path);
-  if (!in) return FailedPrecondition("--render-only: cannot read '" + path + "'");
-  nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec) return FailedPrecondition("--render-only: cannot read '" + path + "': " + ec.message());
+  if (size > kMaxReportJsonBytes) {
+    return InvalidArgument(fmt::format("--render-only: '{}' is {} bytes, over the {} a report.json can be", path,
+                                       size, kMaxReportJsonBytes));
+  }
+  GRACE_ASSIGN_OR_RETURN(const std::string text, data::ReadFileToString(path));
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return InvalidArgument("--render-only: '" + path + "' is not JSON");
   GRACE_ASSIGN_OR_RETURN(eval::ReproduceResult r, eval::ReportFromJson(j));
   if (!r.twin_statistics.known()) {
