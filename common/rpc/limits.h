@@ -26,7 +26,8 @@ struct ServerLimits {
   int max_concurrent_streams = 256;
   // Calls being handled at once; beyond, RESOURCE_EXHAUSTED at once (0 = no limit).
   int max_inflight = 2048;
-  // Scenes / items in one batched call (AssessBatch, Classify, Score, Correct).
+  // Scenes / items in one batched call (AssessBatch, Classify, Score, Correct,
+  // Explain, Whatif).
   int max_batch_items = 10000;
 };
 

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <optional>
+#include <string_view>
 
 #include "common/api/convert.h"
 #include "common/api/model_info.h"
@@ -12,9 +13,12 @@
 #include "common/ml/nn/whatif.h"
 #include "common/rpc/grpc_status.h"
 #include "common/rpc/handover_reactor.h"
+#include "common/rpc/model_call.h"
 
 namespace grace::services::autoencoder {
 namespace {
+
+constexpr std::string_view kService = "autoencoder";
 
 void AddScores(const Eigen::MatrixXf& scores, int row, const std::vector<core::Action>& actions,
                google::protobuf::RepeatedPtrField<grace::v1::ActionScore>* out) {
@@ -53,10 +57,6 @@ Status ReadModelScores(const api::ActionScores& scores, const ml::GraceModel& mo
     (*actions)[static_cast<size_t>(s)] = parsed->action(s);
   }
   return Status::Ok();
-}
-
-grpc::Status NotLoaded() {
-  return grpc::Status(grpc::StatusCode::UNAVAILABLE, "autoencoder model is not loaded yet (see --model)");
 }
 
 // The LLM scores and explanation labels of a Correct or Whatif request, one
@@ -203,40 +203,26 @@ grpc::ServerUnaryReactor* AutoencoderService::Correct(grpc::CallbackServerContex
   // Every handler takes what the thread that started the server built, and
   // hands what it did to the one that shuts it down (TSan, handover_reactor.h).
   const rpc::HandlerScope handler(this);
-  auto* reactor = context->DefaultReactor();
-  rpc::InflightLimiter::Token token;  // held until Finish
-  if (grpc::Status admit = limits_.Admit(request->items_size(), "items", &token); !admit.ok()) {
-    reactor->Finish(admit);
-    return reactor;
-  }
-  const auto loaded = model_.current();
-  reactor->Finish(loaded ? rpc::ToGrpc(CorrectBatch(*loaded->model, *request, response)) : NotLoaded());
-  return reactor;
+  return rpc::ServeModelCall(context, model_, limits_, request->items_size(), "items", kService,
+                             [&](const ml::GraceModel& m) { return CorrectBatch(m, *request, response); });
 }
 
 grpc::ServerUnaryReactor* AutoencoderService::Explain(grpc::CallbackServerContext* context,
                                                       const grace::v1::ExplainRequest* request,
                                                       grace::v1::ExplainResponse* response) {
   const rpc::HandlerScope handler(this);
-  auto* reactor = context->DefaultReactor();
-  rpc::InflightLimiter::Token token;  // held until Finish
-  if (grpc::Status admit = limits_.Admit(request->items_size(), "items", &token); !admit.ok()) {
-    reactor->Finish(admit);
-    return reactor;
-  }
-  const auto loaded = model_.current();
-  reactor->Finish(loaded ? rpc::ToGrpc(ExplainBatch(*loaded->model, *request, response)) : NotLoaded());
-  return reactor;
+  return rpc::ServeModelCall(context, model_, limits_, request->items_size(), "items", kService,
+                             [&](const ml::GraceModel& m) { return ExplainBatch(m, *request, response); });
 }
 
+// Up to 14 forward passes per item (both poles of each open category): the
+// same --max-batch-items and --max-inflight as Correct.
 grpc::ServerUnaryReactor* AutoencoderService::Whatif(grpc::CallbackServerContext* context,
                                                      const grace::v1::WhatifRequest* request,
                                                      grace::v1::WhatifResponse* response) {
   const rpc::HandlerScope handler(this);
-  auto* reactor = context->DefaultReactor();
-  const auto loaded = model_.current();
-  reactor->Finish(loaded ? rpc::ToGrpc(WhatifBatch(*loaded->model, *request, response)) : NotLoaded());
-  return reactor;
+  return rpc::ServeModelCall(context, model_, limits_, request->items_size(), "items", kService,
+                             [&](const ml::GraceModel& m) { return WhatifBatch(m, *request, response); });
 }
 
 grpc::ServerUnaryReactor* AutoencoderService::GetModelInfo(grpc::CallbackServerContext* context,
@@ -246,7 +232,7 @@ grpc::ServerUnaryReactor* AutoencoderService::GetModelInfo(grpc::CallbackServerC
   auto* reactor = context->DefaultReactor();
   const auto loaded = model_.current();
   if (loaded) FillModelInfo(*loaded, response);
-  reactor->Finish(loaded ? grpc::Status::OK : NotLoaded());
+  reactor->Finish(loaded ? grpc::Status::OK : rpc::ModelNotLoaded(kService));
   return reactor;
 }
 

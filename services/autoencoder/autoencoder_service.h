@@ -40,7 +40,7 @@ class AutoencoderService final : public grace::v1::AutoencoderService::CallbackS
   // First load and SIGHUP reload: the artifact at the --model path. A failed
   // reload keeps the current model.
   Status Load() { return model_.Load(); }
-  // --max-batch-items and --max-inflight for Correct and Explain.
+  // --max-batch-items and --max-inflight for Correct, Explain and Whatif.
   void SetLimits(rpc::CallLimits limits) { limits_ = limits; }
   std::shared_ptr<const rpc::Reloadable<ml::GraceModel>::Loaded> current() const { return model_.current(); }
 

@@ -1,6 +1,7 @@
 #include "services/gate/gate_service.h"
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/api/convert.h"
@@ -8,13 +9,12 @@
 #include "common/rpc/channel.h"
 #include "common/rpc/grpc_status.h"
 #include "common/rpc/handover_reactor.h"
+#include "common/rpc/model_call.h"
 
 namespace grace::services::gate {
 namespace {
 
-grpc::Status NotLoaded() {
-  return grpc::Status(grpc::StatusCode::UNAVAILABLE, "gate model is not loaded yet (see --model)");
-}
+constexpr std::string_view kService = "gate";
 
 }  // namespace
 
@@ -79,15 +79,8 @@ grpc::ServerUnaryReactor* GateService::Classify(grpc::CallbackServerContext* con
   // Every handler takes what the thread that started the server built, and
   // hands what it did to the one that shuts it down (TSan, handover_reactor.h).
   const rpc::HandlerScope handler(this);
-  auto* reactor = context->DefaultReactor();
-  rpc::InflightLimiter::Token token;  // held until Finish
-  if (grpc::Status admit = limits_.Admit(request->scenes_size(), "scenes", &token); !admit.ok()) {
-    reactor->Finish(admit);
-    return reactor;
-  }
-  const auto loaded = model_.current();
-  reactor->Finish(loaded ? rpc::ToGrpc(ClassifyScenes(*loaded->model, *request, response)) : NotLoaded());
-  return reactor;
+  return rpc::ServeModelCall(context, model_, limits_, request->scenes_size(), "scenes", kService,
+                             [&](const ml::GatePredictor& m) { return ClassifyScenes(m, *request, response); });
 }
 
 grpc::ServerUnaryReactor* GateService::GetModelInfo(grpc::CallbackServerContext* context,
@@ -97,7 +90,7 @@ grpc::ServerUnaryReactor* GateService::GetModelInfo(grpc::CallbackServerContext*
   auto* reactor = context->DefaultReactor();
   const auto loaded = model_.current();
   if (!loaded) {
-    reactor->Finish(NotLoaded());
+    reactor->Finish(rpc::ModelNotLoaded(kService));
     return reactor;
   }
   const ml::GatePredictor& model = *loaded->model;

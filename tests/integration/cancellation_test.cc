@@ -71,15 +71,25 @@ class EndToEndTest : public ::testing::Test {
     grace::v1::AssessResponse resp;
     ASSERT_TRUE(stub_->Assess(&ctx, OneAction(f, 0), &resp).ok());
     std::this_thread::sleep_for(300ms);
-    baseline_threads_ = client::ThreadCount(llm().pid());
+    baseline_threads_ = client::OwnThreadCount(llm().pid());
     ASSERT_GT(baseline_threads_, 0);
   }
   client::ServiceProcess& llm() { return *stack_->llms().at(0); }
 
+  // No worker of grace-llm still runs or queues the ended call, and its own
+  // threads are back to their count before it (gRPC's self-sizing pools are
+  // not compared: client::IsGrpcPoolThread).
   void ExpectLlmThreadsBackToBaseline() {
-    // gRPC's idle threads take a few seconds to exit under load.
-    EXPECT_TRUE(WaitFor([&] { return client::ThreadCount(llm().pid()) <= baseline_threads_; }, 10s))
-        << "grace-llm threads: " << client::ThreadCount(llm().pid()) << ", before: " << baseline_threads_;
+    auto worker_calls = [&] {
+      const std::string text = Metrics(llm());
+      if (text.find("grace_llm_worker_calls{") == std::string::npos) return -1.0;
+      return client::SumMetric(text, "grace_llm_worker_calls");
+    };
+    EXPECT_TRUE(WaitFor([&] { return worker_calls() == 0; }, 10s)) << "grace_llm_worker_calls: " << worker_calls();
+    EXPECT_TRUE(WaitFor([&] { return client::OwnThreadCount(llm().pid()) <= baseline_threads_; }, 10s))
+        << "grace-llm threads outside gRPC's pools: " << client::OwnThreadCount(llm().pid())
+        << ", before: " << baseline_threads_ << " (" << client::DescribeThreads(client::ThreadsByName(llm().pid()))
+        << ")";
   }
 
   FakeOpenAiServer fake_;

@@ -62,31 +62,6 @@ struct ProcSample {
   std::string thread_names;  // "grpc_global_tim x1, default-execu x4, ..." (for a failure message)
 };
 
-// The process's threads counted by name (/proc/PID/task/*/comm).
-std::map<std::string, int> ThreadNames(pid_t pid) {
-  std::map<std::string, int> by_name;
-  std::error_code ec;
-  for (auto it = fs::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec);
-       !ec && it != fs::directory_iterator(); it.increment(ec)) {
-    std::ifstream comm(it->path() / "comm");
-    std::string name;
-    std::getline(comm, name);
-    ++by_name[name];
-  }
-  return by_name;
-}
-
-bool IsGrpcPoolThread(const std::string& name) {
-  // /proc comm names are cut at 15 characters.
-  return name.rfind("default-execu", 0) == 0 || name.rfind("event_engine", 0) == 0;
-}
-
-std::string Describe(const std::map<std::string, int>& by_name) {
-  std::string out;
-  for (const auto& [name, n] : by_name) out += (out.empty() ? "" : ", ") + name + " x" + std::to_string(n);
-  return out;
-}
-
 ProcSample Sample(pid_t pid) {
   ProcSample s;
   s.rss = client::ResidentBytes(pid);
@@ -100,11 +75,11 @@ ProcSample Sample(pid_t pid) {
   while (std::getline(status, line)) {
     if (line.rfind("Threads:", 0) == 0) s.threads = std::atoi(line.c_str() + 8);
   }
-  const auto names = ThreadNames(pid);
+  const auto names = client::ThreadsByName(pid);
   for (const auto& [name, n] : names) {
-    if (IsGrpcPoolThread(name)) s.pooled += n;
+    if (client::IsGrpcPoolThread(name)) s.pooled += n;
   }
-  s.thread_names = Describe(names);
+  s.thread_names = client::DescribeThreads(names);
   return s;
 }
 

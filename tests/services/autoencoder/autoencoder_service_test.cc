@@ -230,6 +230,30 @@ TEST_F(AeServiceTest, WhatifRanksTheOpenCategoriesAndMatchesTheModel) {
   EXPECT_NE(st.error_message().find("items[0].explanation"), std::string::npos) << st.error_message();
 }
 
+// Whatif runs up to 14 forward passes per item: it is bounded by
+// --max-batch-items like Correct and Explain.
+TEST_F(AeServiceTest, WhatifBeyondMaxBatchItemsIsRefusedNamingTheFlag) {
+  LoadAndServe();
+  service_->SetLimits({.inflight = nullptr, .max_batch_items = 2});
+  grace::v1::WhatifRequest req;
+  for (int i = 0; i < 3; ++i) AddScores(req.add_items()->mutable_llm_scores(), 0.3 * i);
+  grace::v1::WhatifResponse resp;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + 5s);
+  const grpc::Status st = stub_->Whatif(&ctx, req, &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("items has 3 items; at most 2"), std::string::npos) << st.error_message();
+  EXPECT_NE(st.error_message().find("--max-batch-items"), std::string::npos) << st.error_message();
+  EXPECT_EQ(resp.items_size(), 0);
+  // At the bound it is served.
+  req.mutable_items()->RemoveLast();
+  grpc::ClientContext ok_ctx;
+  ok_ctx.set_deadline(std::chrono::system_clock::now() + 5s);
+  const grpc::Status ok = stub_->Whatif(&ok_ctx, req, &resp);
+  ASSERT_TRUE(ok.ok()) << ok.error_message();
+  EXPECT_EQ(resp.items_size(), 2);
+}
+
 TEST_F(AeServiceTest, BadInputIsInvalidArgumentNamingTheField) {
   LoadAndServe();
   struct Case {

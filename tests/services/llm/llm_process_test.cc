@@ -34,8 +34,6 @@ std::unique_ptr<grace::v1::LlmService::Stub> Connect(int port) {
       grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
 }
 
-// The threads of a process (/proc/PID/status), -1 when unreadable.
-using client::ThreadCount;
 
 template <typename Pred>
 bool WaitFor(Pred pred, std::chrono::milliseconds limit) {
@@ -68,12 +66,15 @@ class SlowBackendTest : public ::testing::Test {
         Temp("slow.log"));
     const int port = ReadGrpcPort(port_file, std::chrono::seconds(20));
     ASSERT_GT(port, 0) << llm_->Log();
+    const int metrics_port = ReadPort(port_file, "metrics", std::chrono::seconds(1));
+    ASSERT_GT(metrics_port, 0) << llm_->Log();
+    metrics_url_ = "http://127.0.0.1:" + std::to_string(metrics_port) + "/metrics";
     stub_ = Connect(port);
     grace::v1::ScoreResponse resp;
     grpc::ClientContext ctx;
     ASSERT_TRUE(stub_->Score(&ctx, Request("warm-up", false), &resp).ok()) << llm_->Log();
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    baseline_threads_ = ThreadCount(llm_->pid());
+    baseline_threads_ = client::OwnThreadCount(llm_->pid());
     ASSERT_GT(baseline_threads_, 0);
     backend_.set_slow_ms(30000);
     backend_.SetMode(FakeOpenAiServer::Mode::kSlow);
@@ -87,16 +88,32 @@ class SlowBackendTest : public ::testing::Test {
     return req;
   }
 
-  void ExpectThreadsBackToBaseline() {
-    EXPECT_TRUE(WaitFor([&] { return ThreadCount(llm_->pid()) <= baseline_threads_; }, std::chrono::seconds(10)))
-        << "threads: " << ThreadCount(llm_->pid()) << ", before the call: " << baseline_threads_;
-    RecordProperty("threads_before", baseline_threads_);
-    RecordProperty("threads_after", ThreadCount(llm_->pid()));
+  // Calls on grace-llm's worker pool, running or queued; -1 unreadable.
+  double WorkerCalls() const {
+    auto text = client::HttpGet(metrics_url_);
+    if (!text.ok() || text->find("grace_llm_worker_calls{") == std::string::npos) return -1;
+    return client::SumMetric(*text, "grace_llm_worker_calls");
+  }
+
+  // Nothing of the ended call is left: no worker still runs or queues it,
+  // and the process's own threads are back to their count before it
+  // (gRPC's self-sizing pools are not compared: client::IsGrpcPoolThread).
+  void ExpectNothingLeftBehind() {
+    EXPECT_TRUE(WaitFor([&] { return WorkerCalls() == 0; }, std::chrono::seconds(10)))
+        << "grace_llm_worker_calls: " << WorkerCalls();
+    EXPECT_TRUE(WaitFor([&] { return client::OwnThreadCount(llm_->pid()) <= baseline_threads_; },
+                        std::chrono::seconds(10)))
+        << "threads outside gRPC's pools: " << client::OwnThreadCount(llm_->pid())
+        << ", before the call: " << baseline_threads_ << " ("
+        << client::DescribeThreads(client::ThreadsByName(llm_->pid())) << ")";
+    RecordProperty("own_threads_before", baseline_threads_);
+    RecordProperty("own_threads_after", client::OwnThreadCount(llm_->pid()));
   }
 
   FakeOpenAiServer backend_;
   std::unique_ptr<ChildProcess> llm_;
   std::unique_ptr<grace::v1::LlmService::Stub> stub_;
+  std::string metrics_url_;
   int baseline_threads_ = 0;
 };
 
@@ -118,7 +135,7 @@ TEST_F(SlowBackendTest, DeadlineEndsTheCallAndClosesTheBackendConnection) {
   EXPECT_LT(backend_.last_abandoned_after_ms(), 1000);
   EXPECT_GE(backend_.last_abandoned_after_ms(), 300);
   RecordProperty("backend_saw_close_after_ms", backend_.last_abandoned_after_ms());
-  ExpectThreadsBackToBaseline();
+  ExpectNothingLeftBehind();
 }
 
 TEST_F(SlowBackendTest, CancelledCallStopsItsBackendRequest) {
@@ -132,6 +149,7 @@ TEST_F(SlowBackendTest, CancelledCallStopsItsBackendRequest) {
   });
   ASSERT_TRUE(WaitFor([&] { return backend_.requests() == before + 1; }, std::chrono::seconds(5)));
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(WorkerCalls(), 1);  // the call holds a worker while its backend request waits
   const auto cancelled_at = std::chrono::steady_clock::now();
   ctx.TryCancel();
   caller.join();
@@ -140,7 +158,7 @@ TEST_F(SlowBackendTest, CancelledCallStopsItsBackendRequest) {
   EXPECT_LT(MsSince(cancelled_at), 1000);
   RecordProperty("backend_saw_close_after_cancel_ms", static_cast<int>(MsSince(cancelled_at)));
   EXPECT_EQ(backend_.requests(), before + 1);  // not retried
-  ExpectThreadsBackToBaseline();
+  ExpectNothingLeftBehind();
   // The service goes on: once the backend answers, the same scene is scored.
   backend_.SetMode(FakeOpenAiServer::Mode::kOk);
   grpc::ClientContext again;

@@ -90,17 +90,23 @@ inline int FreePort() {
   return port;
 }
 
-// The "grpc" port from a grace service's --port-file, waiting for it.
-inline int ReadGrpcPort(const std::string& path, std::chrono::milliseconds timeout) {
+// A port ("grpc" or "metrics") from a grace service's --port-file, waiting
+// for the file; -1 on timeout.
+inline int ReadPort(const std::string& path, const std::string& key, std::chrono::milliseconds timeout) {
+  const std::string field = "\"" + key + "\":";
   const auto end = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < end) {
     std::ifstream in(path);
     std::string s((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    const auto at = s.find("\"grpc\":");
-    if (at != std::string::npos) return std::stoi(s.substr(at + 7));
+    const auto at = s.find(field);
+    if (at != std::string::npos) return std::stoi(s.substr(at + field.size()));
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   return -1;
+}
+
+inline int ReadGrpcPort(const std::string& path, std::chrono::milliseconds timeout) {
+  return ReadPort(path, "grpc", timeout);
 }
 
 inline std::string FindRedisServer() {

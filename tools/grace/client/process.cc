@@ -239,6 +239,39 @@ int ThreadCount(pid_t pid) {
   return -1;
 }
 
+std::map<std::string, int> ThreadsByName(pid_t pid) {
+  std::map<std::string, int> by_name;
+  std::error_code ec;
+  for (auto it = std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec);
+       !ec && it != std::filesystem::directory_iterator(); it.increment(ec)) {
+    std::ifstream comm(it->path() / "comm");
+    std::string name;
+    // A thread that ended between the listing and the read has no name.
+    if (std::getline(comm, name)) ++by_name[name];
+  }
+  return by_name;
+}
+
+bool IsGrpcPoolThread(const std::string& name) {
+  return name.rfind("default-execu", 0) == 0 || name.rfind("event_engine", 0) == 0;
+}
+
+int OwnThreadCount(pid_t pid) {
+  const auto by_name = ThreadsByName(pid);
+  if (by_name.empty()) return -1;
+  int own = 0;
+  for (const auto& [name, n] : by_name) {
+    if (!IsGrpcPoolThread(name)) own += n;
+  }
+  return own;
+}
+
+std::string DescribeThreads(const std::map<std::string, int>& by_name) {
+  std::string out;
+  for (const auto& [name, n] : by_name) out += (out.empty() ? "" : ", ") + name + " x" + std::to_string(n);
+  return out;
+}
+
 StatusOr<std::string> HttpGet(const std::string& url, std::chrono::milliseconds timeout) {
   // A plain HTTP/1.0 GET over a socket: enough for a loopback /metrics page,
   // and no HTTP library whose compiled form must match its header.

@@ -7,6 +7,7 @@
 #include <sys/types.h>
 
 #include <chrono>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -89,6 +90,22 @@ std::string TailOfFile(const std::string& path, int lines = 15);
 int64_t ResidentBytes(pid_t pid);
 // Threads of a process (/proc/PID/status Threads), -1 if gone.
 int ThreadCount(pid_t pid);
+
+// A process's threads counted by name (/proc/PID/task/*/comm, which the
+// kernel cuts at 15 characters); empty if gone.
+std::map<std::string, int> ThreadsByName(pid_t pid);
+// True for the threads of gRPC's own pools (its executor,
+// "default-executor", and its event engine's): they grow on demand and are
+// retired, or not, on gRPC's own schedule, so a count taken at one moment is
+// no baseline for them (a CI run saw one more executor thread 10 s after a
+// call than before it).
+bool IsGrpcPoolThread(const std::string& name);
+// The threads of a process that are not in gRPC's pools: the project's own
+// (worker pools, cache, reload, signal threads) and gRPC's fixed ones; -1 if
+// gone. A call that leaves a thread behind shows here.
+int OwnThreadCount(pid_t pid);
+// "default-execu x4, grace-worker x2, ..." for failure messages.
+std::string DescribeThreads(const std::map<std::string, int>& by_name);
 
 // HTTP GET of a loopback URL ("http://127.0.0.1:P/metrics"), for metrics.
 StatusOr<std::string> HttpGet(const std::string& url, std::chrono::milliseconds timeout = std::chrono::milliseconds(3000));
