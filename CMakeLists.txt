@@ -17,6 +17,7 @@ option(GRACE_TSAN "Build with ThreadSanitizer (scripts/test-sanitizers.sh tsan)"
 option(GRACE_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 option(GRACE_BENCHMARKS "Build the Google Benchmark binaries" ON)
 option(GRACE_TESTS "Build the tests" ON)
+option(GRACE_FULL_DEBUG_INFO "RelWithDebInfo with full -g instead of line tables (-g1)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -33,6 +34,14 @@ endif()
 # fraction of -O2 -g's compile time and object size.
 if(GRACE_SANITIZE OR GRACE_TSAN)
   set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O1 -g1 -DNDEBUG")
+elseif(NOT GRACE_FULL_DEBUG_INFO)
+  # The normal build (what the tests, the benchmarks and `grace up` run): -O2
+  # with line tables only. Backtraces, perf and gdb's file:line need no more;
+  # full -g (local variables and types for a debugger) made a heavy source
+  # 54% slower to compile (services/gate/main.cc, user CPU: -g 25.5 s, -g1
+  # 16.6 s, -g0 15.2 s), which a cold CI pays on every file.
+  # -DGRACE_FULL_DEBUG_INFO=ON for -g. The images build Release and strip.
+  set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g1 -DNDEBUG")
 endif()
 if(GRACE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
