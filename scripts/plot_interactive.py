@@ -4,7 +4,8 @@
   /usr/bin/python3 scripts/plot_interactive.py FILE OUT_DIR
 
 Writes OUT_DIR/interactive_questions.png (RMSE after k questions: value of
-information vs random vs fixed order), interactive_memory.png (RMSE over the
+information vs random vs fixed order, the best value-of-information variant
+and the two oracles when the JSON has them), interactive_memory.png (RMSE over the
 number of a person's past explanations: with memory, without, full
 explanation) and interactive_ask_budget.png (RMSE against the share of
 scenes that ask, the paper's threshold marked). Needs python3-matplotlib.
@@ -31,7 +32,18 @@ def main():
 
     q = r["questions"]
     fig, ax = plt.subplots(figsize=(5, 3.4), dpi=100)
-    for name, style in (("voi", "o-"), ("random", "s--"), ("fixed", "^:")):
+    # The oracle (the best answer per annotation, a bound for any rule) and
+    # the best calibrated variant, when the JSON has them (older files do not).
+    lines = [("voi", "o-"), ("random", "s--"), ("fixed", "^:")]
+    variants = [p for p in q.get("policies", []) if p.startswith("voi_")]
+    if variants:
+        best = min(variants, key=lambda p: q[p]["curve"][1]["rmse"])
+        lines.append((best, "d-."))
+    if "answer_oracle" in q:
+        lines.append(("answer_oracle", "kx--"))
+    if "oracle" in q:
+        lines.append(("oracle", "k*-"))
+    for name, style in lines:
         curve = q[name]["curve"]
         ax.plot([c["questions"] for c in curve], [c["rmse"] for c in curve], style, label=name)
     ax.axhline(q["llm_scores"]["rmse"], color="grey", lw=0.8, label="raw LLM")

@@ -37,6 +37,35 @@ std::string TrainingDataHash(const data::Dataset& ds, const LlmScores* llm, cons
   return buf;
 }
 
+std::vector<ml::AnswerSample> AnswerSamples(const ml::GraceModel& model, const data::Dataset& ds, const LlmScores& llm,
+                                            const std::vector<int>& annotations) {
+  std::vector<int> usable;
+  for (int ai : annotations) {
+    const auto& a = ds.annotations[static_cast<size_t>(ai)];
+    const auto& s = llm.per_scene[static_cast<size_t>(a.scene_index)];
+    if (a.explanation && static_cast<int>(s.size()) == model.slot_count()) usable.push_back(ai);
+  }
+  std::vector<ml::AnswerSample> out;
+  if (!model.has_explanations() || usable.empty()) return out;
+  Eigen::MatrixXf scores(static_cast<Eigen::Index>(usable.size()), model.slot_count());
+  const Eigen::MatrixXf labels =
+      Eigen::MatrixXf::Constant(scores.rows(), core::kCategoryCount, static_cast<float>(core::kNeutralLabel));
+  for (size_t i = 0; i < usable.size(); ++i) {
+    const auto& s = llm.per_scene[static_cast<size_t>(ds.annotations[static_cast<size_t>(usable[i])].scene_index)];
+    for (int k = 0; k < model.slot_count(); ++k) scores(static_cast<Eigen::Index>(i), k) = static_cast<float>(s[k]);
+  }
+  // Position-independent rows: a sample's E' does not depend on its batch neighbours.
+  const ml::GraceModel::Output o = model.CorrectScenes(scores, labels);
+  if (o.explanations.rows() != scores.rows()) return out;
+  for (size_t i = 0; i < usable.size(); ++i) {
+    const core::Labels& e = *ds.annotations[static_cast<size_t>(usable[i])].explanation;
+    for (int c = 0; c < core::kCategoryCount; ++c) {
+      out.push_back({c, static_cast<double>(o.explanations(static_cast<Eigen::Index>(i), c)), core::DecodeLabel(e[c])});
+    }
+  }
+  return out;
+}
+
 StatusOr<std::unique_ptr<ml::GraceModel>> TrainCorrector(const data::Dataset& dataset, const LlmScores& llm,
                                                          const TrainAeOptions& options) {
   const Approach approach = options.approach;
@@ -91,7 +120,29 @@ StatusOr<std::unique_ptr<ml::GraceModel>> TrainCorrector(const data::Dataset& da
                        }()},
                       {"report", t.report.ToJson()}};
   meta["metrics"] = {{"validation", {{"rmse", sc.rmse}, {"pcc", sc.pcc}, {"ccc", sc.ccc}, {"pairs", sc.pairs}}}};
-  return ml::GraceModel::FromTrained(dataset.kind, std::move(*t.ae), std::move(meta));
+  auto model = ml::GraceModel::FromTrained(dataset.kind, std::move(*t.ae), std::move(meta));
+  if (!model->has_explanations()) return model;
+  // The answer calibrations on the validation fold (see the header). The
+  // network is final here, so the artifact is written again with them.
+  const std::vector<ml::AnswerSample> samples = AnswerSamples(*model, dataset, llm, val);
+  nlohmann::json fits = nlohmann::json::object(), reliability = nlohmann::json::object();
+  reliability["head"] = ml::AnswerReliability(ml::AnswerCalibration{}, samples);
+  auto temperature = ml::FitTemperature(samples);
+  auto three_way = ml::FitThreeWay(samples);
+  auto record = [&](const char* name, const StatusOr<ml::AnswerCalibration>& fit) {
+    if (fit.ok()) {
+      fits[name] = fit->ToJson();
+      reliability[name] = ml::AnswerReliability(*fit, samples);
+    } else {
+      fits[name] = {{"error", fit.status().message()}};
+    }
+  };
+  record("temperature", temperature);
+  record("three_way", three_way);
+  nlohmann::json j = model->ToJson();
+  j["answer_calibrations"] = fits;
+  j["answer_calibration_reliability"] = reliability;
+  return ml::GraceModel::FromJson(j);
 }
 
 }  // namespace grace::eval

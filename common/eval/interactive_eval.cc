@@ -1,6 +1,8 @@
 #include "common/eval/interactive_eval.h"
 
 #include <algorithm>
+#include <array>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <random>
@@ -77,7 +79,7 @@ Eigen::RowVectorXf Correct(const ml::GraceModel& m, const Eigen::RowVectorXf& ll
   return m.Correct(llm, labels).scores.row(0);
 }
 
-enum class Policy { kVoi, kRandom, kFixed };
+enum class Policy { kVoi, kRandom, kFixed, kOracle, kAnswerOracle };
 
 }  // namespace
 
@@ -162,66 +164,210 @@ StatusOr<nlohmann::json> EvalInteractive(const data::Dataset& d, const LlmScores
                   {"grouping", "held-out annotators with every scene they annotated; training uses neither"},
                   {"seed", o.seed}};
 
+  // ---- Answer probabilities ----
+  // The calibrations TrainCorrector fitted on its validation fold (scenes
+  // of the training people the network did not fit), scored here on the
+  // held-out people's answers.
+  say("answer probabilities: calibration of the explanation head on the held-out annotations");
+  const ml::AnswerCalibration head_rule;
+  std::map<std::string, ml::AnswerCalibration> calibrations;
+  nlohmann::json fit_notes = nlohmann::json::object();
+  if (const auto it = model->metadata().find("answer_calibrations"); it != model->metadata().end()) {
+    for (const char* name : {"temperature", "three_way"}) {
+      if (!it->contains(name)) continue;
+      auto c = ml::AnswerCalibration::FromJson((*it)[name]);
+      if (c.ok()) {
+        calibrations[name] = *c;
+      } else {
+        fit_notes[name] = (*it)[name].value("error", c.status().message());
+      }
+    }
+  }
+  {
+    const std::vector<ml::AnswerSample> samples = AnswerSamples(*model, d, llm, test);
+    nlohmann::json cal;
+    cal["head"] = ml::AnswerReliability(head_rule, samples);
+    for (const auto& [name, c] : calibrations) {
+      cal[name] = ml::AnswerReliability(c, samples);
+      cal[name]["fit"] = c.ToJson();
+    }
+    if (!fit_notes.empty()) cal["fit_errors"] = fit_notes;
+    // The held-out answers per category: +1 pole, -1 pole, neither.
+    nlohmann::json shares = nlohmann::json::object();
+    std::array<std::array<int, 3>, core::kCategoryCount> counts{};
+    for (const auto& x : samples) ++counts[static_cast<size_t>(x.category)][static_cast<size_t>(x.answer + 1)];
+    for (int c = 0; c < core::kCategoryCount; ++c) {
+      const auto& n = counts[static_cast<size_t>(c)];
+      const double total = std::max(1, n[0] + n[1] + n[2]);
+      shares[std::string(core::Categories()[static_cast<size_t>(c)].key)] = {
+          {"positive", n[2] / total}, {"negative", n[0] / total}, {"neither", n[1] / total}};
+    }
+    cal["held_out_answer_shares"] = shares;
+    cal["notes"] = "E'_c of the correction pass with nothing known (whatif's first pass) against the held-out "
+                   "people's labels; calibrations fitted on the training's validation fold (scenes the network "
+                   "did not fit); binary = P(+ | a pole is named), neither = P(label 0.5)";
+    out["answer_calibration"] = cal;
+  }
+
   // ---- Questions ----
-  say("questions: value of information vs random vs fixed order");
+  say("questions: value of information (variants) vs random vs fixed order vs the oracle");
   const Eigen::RowVectorXf neutral = Row(core::NeutralLabels());
   const int max_q = *std::max_element(o.question_counts.begin(), o.question_counts.end());
+  struct PolicySpec {
+    std::string name;
+    Policy kind;
+    const ml::AnswerCalibration* calibration = nullptr;
+    ml::VoiCriterion criterion = ml::VoiCriterion::kExpectedChange;
+    std::string description;
+  };
+  std::vector<PolicySpec> policies = {
+      {"voi", Policy::kVoi, &head_rule, ml::VoiCriterion::kExpectedChange,
+       "expected change (probability-weighted RMS change), the head's E'_c as P(+)"},
+      {"random", Policy::kRandom, nullptr, {}, "a random order per annotation"},
+      {"fixed", Policy::kFixed, nullptr, {}, "category order"},
+      {"oracle", Policy::kOracle, nullptr, {},
+       "the category whose true answer lowers this annotation's squared error most (greedy for k > 1): a "
+       "bound for any selection rule with this model"},
+      {"answer_oracle", Policy::kAnswerOracle, nullptr, {},
+       "knows the person's answers but not their scores: the category whose true answer changes the scores most "
+       "(a neither changes nothing): the bound for better answer probabilities under the expected-change rule"},
+      {"voi_squared", Policy::kVoi, &head_rule, ml::VoiCriterion::kExpectedSquaredChange,
+       "expected reduction of the expected squared error (probability-weighted MSE change), the head's E'_c"}};
+  for (const auto& [name, c] : calibrations) {
+    policies.push_back({"voi_" + name, Policy::kVoi, &c, ml::VoiCriterion::kExpectedChange,
+                        "expected change, answer probabilities calibrated (" + name + ")"});
+    policies.push_back({"voi_" + name + "_squared", Policy::kVoi, &c, ml::VoiCriterion::kExpectedSquaredChange,
+                        "expected squared-error reduction, answer probabilities calibrated (" + name + ")"});
+  }
   Pairs llm_pairs;
-  std::map<Policy, std::vector<Pairs>> curves;
-  for (Policy p : {Policy::kVoi, Policy::kRandom, Policy::kFixed}) curves[p].resize(static_cast<size_t>(max_q + 1));
-  std::map<int, int> first_voi_category;
+  std::vector<std::vector<Pairs>> curves(policies.size(), std::vector<Pairs>(static_cast<size_t>(max_q + 1)));
+  std::vector<std::map<int, int>> first_category(policies.size());
+  int oracle_first_no_gain = 0;
   std::mt19937_64 order_rng(o.seed + 17);
+  auto squared_error = [](const std::vector<double>& human, const Eigen::RowVectorXf& p) {
+    double e = 0;
+    for (size_t s = 0; s < human.size(); ++s) {
+      const double diff = human[s] - static_cast<double>(p(static_cast<Eigen::Index>(s)));
+      e += diff * diff;
+    }
+    return e;
+  };
+  // The same one question asked of everybody, per category.
+  std::vector<Pairs> single(core::kCategoryCount);
   for (int idx : test) {
     const auto& a = d.annotations[static_cast<size_t>(idx)];
     const Eigen::RowVectorXf s_llm = Row(llm.per_scene[static_cast<size_t>(a.scene_index)]);
     llm_pairs.Add(a.scores, s_llm);
+    for (int c = 0; c < core::kCategoryCount; ++c) {
+      Eigen::RowVectorXf one = neutral;
+      one(c) = static_cast<float>((*a.explanation)[c]);
+      single[static_cast<size_t>(c)].Add(a.scores, Correct(*model, s_llm, one));
+    }
+    // Drawn for every annotation whatever the policies, so the random
+    // order is the same as before the other policies were added.
     std::vector<int> random_order(core::kCategoryCount);
     std::iota(random_order.begin(), random_order.end(), 0);
     std::shuffle(random_order.begin(), random_order.end(), order_rng);
-    for (Policy p : {Policy::kVoi, Policy::kRandom, Policy::kFixed}) {
+    for (size_t pi = 0; pi < policies.size(); ++pi) {
+      const PolicySpec& p = policies[pi];
       Eigen::RowVectorXf known = neutral;
       ml::AskedMask asked{};
+      Eigen::RowVectorXf now = Correct(*model, s_llm, known);
       for (int k = 0; k <= max_q; ++k) {
         if (k > 0) {
           int c = 0;
-          if (p == Policy::kVoi) {
-            const ml::WhatifResult w = ml::WhatifScene(*model, s_llm, known, asked);
+          if (p.kind == Policy::kVoi) {
+            ml::WhatifOptions wo;
+            wo.calibration = p.calibration;
+            wo.criterion = p.criterion;
+            const ml::WhatifResult w = ml::WhatifScene(*model, s_llm, known, asked, wo);
             if (w.questions.empty()) break;
             c = static_cast<int>(w.questions.front().category);
-            if (k == 1) ++first_voi_category[c];
+          } else if (p.kind == Policy::kOracle) {
+            double best = std::numeric_limits<double>::infinity();
+            for (int cand = 0; cand < core::kCategoryCount; ++cand) {
+              if (asked[static_cast<size_t>(cand)]) continue;
+              Eigen::RowVectorXf trial = known;
+              trial(cand) = static_cast<float>((*a.explanation)[cand]);
+              const double e = squared_error(a.scores, Correct(*model, s_llm, trial));
+              if (e < best) {  // ties: category order
+                best = e;
+                c = cand;
+              }
+            }
+            if (k == 1 && !(best < squared_error(a.scores, now))) ++oracle_first_no_gain;
+          } else if (p.kind == Policy::kAnswerOracle) {
+            double most = -1;
+            for (int cand = 0; cand < core::kCategoryCount; ++cand) {
+              if (asked[static_cast<size_t>(cand)]) continue;
+              Eigen::RowVectorXf trial = known;
+              trial(cand) = static_cast<float>((*a.explanation)[cand]);
+              const double change = static_cast<double>((Correct(*model, s_llm, trial) - now).squaredNorm());
+              if (change > most) {  // ties: category order
+                most = change;
+                c = cand;
+              }
+            }
           } else {
-            c = p == Policy::kRandom ? random_order[static_cast<size_t>(k - 1)] : k - 1;
+            c = p.kind == Policy::kRandom ? random_order[static_cast<size_t>(k - 1)] : k - 1;
           }
+          if (k == 1) ++first_category[pi][c];
           asked[static_cast<size_t>(c)] = true;
           known(c) = static_cast<float>((*a.explanation)[c]);  // the person's answer (0.5: "neither")
+          now = Correct(*model, s_llm, known);
         }
-        curves[p][static_cast<size_t>(k)].Add(a.scores, Correct(*model, s_llm, known));
+        curves[pi][static_cast<size_t>(k)].Add(a.scores, now);
       }
     }
   }
-  auto policy_name = [](Policy p) { return p == Policy::kVoi ? "voi" : p == Policy::kRandom ? "random" : "fixed"; };
   nlohmann::json q;
   q["llm_scores"] = llm_pairs.Json();
   q["question_counts"] = o.question_counts;
-  for (Policy p : {Policy::kVoi, Policy::kRandom, Policy::kFixed}) {
+  q["policies"] = nlohmann::json::array();
+  auto category_counts = [](const std::map<int, int>& m) {
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& [c, n] : m) j[std::string(core::Categories()[static_cast<size_t>(c)].key)] = n;
+    return j;
+  };
+  for (size_t pi = 0; pi < policies.size(); ++pi) {
+    const auto& curve = curves[pi];
+    const double r0 = Rmse(curve[0].truth, curve[0].pred);
+    const double rfull = Rmse(curve[static_cast<size_t>(max_q)].truth, curve[static_cast<size_t>(max_q)].pred);
+    auto share = [&](int k) {
+      const double rk = Rmse(curve[static_cast<size_t>(k)].truth, curve[static_cast<size_t>(k)].pred);
+      return (r0 - rfull) != 0 ? (r0 - rk) / (r0 - rfull) : 0.0;
+    };
     nlohmann::json rows = nlohmann::json::array();
     for (int k : o.question_counts) {
-      auto j = curves[p][static_cast<size_t>(k)].Json();
+      auto j = curve[static_cast<size_t>(k)].Json();
       j["questions"] = k;
+      j["share_of_full_gain"] = share(k);
       rows.push_back(j);
     }
-    const double r0 = Rmse(curves[p][0].truth, curves[p][0].pred);
-    const double r1 = Rmse(curves[p][1].truth, curves[p][1].pred);
-    const double rfull = Rmse(curves[p][static_cast<size_t>(max_q)].truth, curves[p][static_cast<size_t>(max_q)].pred);
-    q[policy_name(p)] = {{"curve", rows},
-                         {"first_question_share_of_full_gain", (r0 - rfull) != 0 ? (r0 - r1) / (r0 - rfull) : 0.0}};
+    nlohmann::json entry = {{"curve", rows},
+                            {"first_question_share_of_full_gain", max_q >= 1 ? share(1) : 0.0},
+                            {"first_question_by_category", category_counts(first_category[pi])},
+                            {"rule", policies[pi].description}};
+    if (policies[pi].kind == Policy::kOracle) entry["first_answer_lowers_no_error"] = oracle_first_no_gain;
+    q[policies[pi].name] = entry;
+    q["policies"].push_back(policies[pi].name);
   }
-  nlohmann::json firsts = nlohmann::json::object();
-  for (const auto& [c, n] : first_voi_category) firsts[std::string(core::Categories()[static_cast<size_t>(c)].key)] = n;
-  q["voi_first_question_by_category"] = firsts;
+  q["voi_first_question_by_category"] = category_counts(first_category[0]);
+  {
+    const double r0 = Rmse(curves[0][0].truth, curves[0][0].pred);
+    const double rfull = Rmse(curves[0][static_cast<size_t>(max_q)].truth, curves[0][static_cast<size_t>(max_q)].pred);
+    nlohmann::json one = nlohmann::json::object();
+    for (int c = 0; c < core::kCategoryCount; ++c) {
+      auto j = single[static_cast<size_t>(c)].Json();
+      const double r1 = Rmse(single[static_cast<size_t>(c)].truth, single[static_cast<size_t>(c)].pred);
+      j["share_of_full_gain"] = (r0 - rfull) != 0 ? (r0 - r1) / (r0 - rfull) : 0.0;
+      one[std::string(core::Categories()[static_cast<size_t>(c)].key)] = j;
+    }
+    q["same_first_question_for_everybody"] = one;
+  }
   q["notes"] = "0 questions = the autoencoder's correction with every category unknown (0.5); 7 = the full "
                "explanation. A person's answer is their label for the category (0.5 when their explanation "
-               "does not mention it).";
+               "does not mention it). share_of_full_gain = (RMSE_0 - RMSE_k) / (RMSE_0 - RMSE_7).";
   out["questions"] = q;
 
   // ---- Memory ----

@@ -42,9 +42,12 @@ struct InteractiveEvalOptions {
 };
 
 // dataset: the twin (needs explanations and annotator ids); llm: its LLM
-// scores. The JSON has "synthetic": true, "split", "questions" (per policy
-// voi / random / fixed: rmse and pcc per question count, the first
-// question's share of the full explanation's gain), "memory" (rmse per
+// scores. The JSON has "synthetic": true, "split", "answer_calibration"
+// (reliability of whatif's answer probabilities on the held-out people: the
+// head's own and the artifact's calibrations), "questions" (per policy
+// voi / random / fixed / oracle and the voi variants listed in
+// "questions.policies": rmse, pcc and share of the full gain per question
+// count, the first question's share and category), "memory" (rmse per
 // number of past explanations: with memory, without, full explanation; hit
 // rate) and "ask_budget" (rmse per ask rate, the paper's threshold rate).
 StatusOr<nlohmann::json> EvalInteractive(const data::Dataset& dataset, const LlmScores& llm,

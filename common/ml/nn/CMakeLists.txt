@@ -11,7 +11,8 @@ set(grace_ml_nn_sources
   mlp.cc
   tensor_io.cc
   trainer.cc
-  whatif.cc)
+  whatif.cc
+  answer_calibration.cc)
 # The dense-layer products also in an AVX2 + FMA build, chosen at run time
 # when the CPU has both (dense_kernels.h; about 2-3x faster training). A real
 # option: the compiler or the processor may lack it.

@@ -9,15 +9,22 @@ bool IsAnswered(double label) { return std::abs(label - core::kNeutralLabel) > 1
 
 namespace {
 
-double RmsChange(const Eigen::RowVectorXf& a, const Eigen::RowVectorXf& b) {
+double MsChange(const Eigen::RowVectorXf& a, const Eigen::RowVectorXf& b) {
   if (a.size() == 0) return 0.0;
-  return std::sqrt(static_cast<double>((a - b).squaredNorm()) / static_cast<double>(a.size()));
+  return static_cast<double>((a - b).squaredNorm()) / static_cast<double>(a.size());
 }
 
 }  // namespace
 
 WhatifResult WhatifScene(const GraceModel& model, const Eigen::RowVectorXf& llm, const Eigen::RowVectorXf& known,
                          const AskedMask& asked, double min_probability) {
+  WhatifOptions o;
+  o.min_probability = min_probability;
+  return WhatifScene(model, llm, known, asked, o);
+}
+
+WhatifResult WhatifScene(const GraceModel& model, const Eigen::RowVectorXf& llm, const Eigen::RowVectorXf& known,
+                         const AskedMask& asked, const WhatifOptions& options) {
   if (llm.size() != model.slot_count() || known.size() != core::kCategoryCount) return {};
   std::vector<core::Category> open;
   for (const auto& spec : core::Categories()) {
@@ -41,21 +48,32 @@ WhatifResult WhatifScene(const GraceModel& model, const Eigen::RowVectorXf& llm,
   for (size_t k = 0; k < open.size(); ++k) {
     const int c = static_cast<int>(open[k]);
     const int yes = core::QuestionFor(open[k]).yes_pole;
-    double p_positive = has_head ? static_cast<double>(out.explanations(0, c)) : 0.5;
-    p_positive = std::clamp(p_positive, min_probability, 1.0 - min_probability);
+    // Without a head every answer is equally likely (and "neither" never).
+    const AnswerCalibration head_rule;
+    const AnswerProbabilities p =
+        has_head ? (options.calibration != nullptr ? *options.calibration : head_rule)
+                       .Probabilities(c, static_cast<double>(out.explanations(0, c)), options.min_probability)
+                 : AnswerProbabilities{0.5, 0.5, 0.0};
     WhatifQuestion q;
     q.category = open[k];
+    q.p_neither = p.neither;
     for (int a = 0; a < 2; ++a) {
       WhatifAnswer& answer = q.answers[static_cast<size_t>(a)];
       answer.pole = a == 0 ? yes : -yes;
-      answer.probability = answer.pole > 0 ? p_positive : 1.0 - p_positive;
+      answer.probability = answer.pole > 0 ? p.positive : p.negative;
       answer.scores = out.scores.row(static_cast<Eigen::Index>(1 + 2 * k + a));
-      q.expected_change += answer.probability * RmsChange(answer.scores, result.current);
+      const double ms = MsChange(answer.scores, result.current);
+      q.expected_change += answer.probability * std::sqrt(ms);
+      q.expected_squared_change += answer.probability * ms;
     }
     result.questions.push_back(std::move(q));
   }
+  const bool squared = options.criterion == VoiCriterion::kExpectedSquaredChange;
   std::stable_sort(result.questions.begin(), result.questions.end(),
-                   [](const WhatifQuestion& a, const WhatifQuestion& b) { return a.expected_change > b.expected_change; });
+                   [squared](const WhatifQuestion& a, const WhatifQuestion& b) {
+                     return squared ? a.expected_squared_change > b.expected_squared_change
+                                    : a.expected_change > b.expected_change;
+                   });
   return result;
 }
 

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "common/core/explanation.h"
+#include "common/ml/nn/answer_calibration.h"
 #include "common/ml/nn/grace_model.h"
 
 namespace grace::ml {
@@ -24,8 +25,27 @@ struct WhatifAnswer {
 struct WhatifQuestion {
   core::Category category = core::Category::kHumanState;
   std::array<WhatifAnswer, 2> answers;  // the "yes" pole first (core::QuestionFor)
+  // P("neither": the person names no pole; the scores do not move). 0 with
+  // the head's own probabilities, so the two answers' sum to 1.
+  double p_neither = 0.0;
   // sum over answers of probability x RMS(scores - current scores).
   double expected_change = 0.0;
+  // sum over answers of probability x MSE(scores - current scores): the
+  // expected reduction of the expected squared error of the served scores
+  // if each answer's scores are the mean of the truth given that answer
+  // (E|y - s_now|^2 - E|y - s_answer|^2 = sum_a p_a |s_a - s_now|^2).
+  double expected_squared_change = 0.0;
+};
+
+// What the questions are ranked by.
+enum class VoiCriterion { kExpectedChange, kExpectedSquaredChange };
+
+struct WhatifOptions {
+  double min_probability = 0.02;
+  // Answer probabilities from the head's E'_c; nullptr = the head itself
+  // (P(+) = E'_c clamped, no "neither"), whatif's original rule.
+  const AnswerCalibration* calibration = nullptr;
+  VoiCriterion criterion = VoiCriterion::kExpectedChange;
 };
 
 struct WhatifResult {
@@ -57,5 +77,9 @@ std::vector<WhatifResult> Whatif(const GraceModel& model, const Eigen::MatrixXf&
 using AskedMask = std::array<bool, core::kCategoryCount>;
 WhatifResult WhatifScene(const GraceModel& model, const Eigen::RowVectorXf& llm_scores,
                          const Eigen::RowVectorXf& known, const AskedMask& asked, double min_probability = 0.02);
+// The same with a calibration of the answer probabilities and a criterion
+// (largest first, ties in category order).
+WhatifResult WhatifScene(const GraceModel& model, const Eigen::RowVectorXf& llm_scores,
+                         const Eigen::RowVectorXf& known, const AskedMask& asked, const WhatifOptions& options);
 
 }  // namespace grace::ml

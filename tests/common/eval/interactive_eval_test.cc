@@ -47,6 +47,45 @@ TEST(InteractiveEval, CurvesOnASmallTwin) {
   }
   EXPECT_LE(j["questions"]["voi"]["curve"][1]["rmse"].get<double>(),
             j["questions"]["fixed"]["curve"][1]["rmse"].get<double>() + 0.01);
+  // The oracle picks, per annotation, the answer that lowers its squared
+  // error most, so no rule's first answer has a lower RMSE; every policy
+  // listed has a curve and a first-question share.
+  const auto& policies = j["questions"]["policies"];
+  ASSERT_GE(policies.size(), 5u);
+  const double oracle1 = j["questions"]["oracle"]["curve"][1]["rmse"].get<double>();
+  for (const auto& name : policies) {
+    const auto& p = j["questions"][name.get<std::string>()];
+    ASSERT_EQ(p["curve"].size(), 5u) << name;
+    EXPECT_GE(p["curve"][1]["rmse"].get<double>(), oracle1 - 1e-12) << name;
+    EXPECT_NEAR(p["curve"][4]["share_of_full_gain"].get<double>(), 1.0, 1e-9) << name;
+    EXPECT_EQ(p["curve"][1]["share_of_full_gain"].get<double>(), p["first_question_share_of_full_gain"].get<double>());
+    int firsts = 0;
+    for (const auto& it : p["first_question_by_category"].items()) firsts += it.value().get<int>();
+    EXPECT_EQ(firsts, j["split"]["test_annotations"].get<int>()) << name;
+  }
+  EXPECT_GT(oracle1, 0.0);
+  EXPECT_LT(oracle1, j["questions"]["oracle"]["curve"][0]["rmse"].get<double>());
+  EXPECT_EQ(j["questions"]["voi_first_question_by_category"], j["questions"]["voi"]["first_question_by_category"]);
+  // Both calibrations were fitted (the twin has explanations) and scored
+  // on the held-out people beside the head's own probabilities.
+  const auto& cal = j["answer_calibration"];
+  for (const char* m : {"head", "temperature", "three_way"}) {
+    ASSERT_TRUE(cal.contains(m)) << m << " " << cal.dump();
+    const double ece = cal[m]["binary"]["ece"].get<double>();
+    EXPECT_GE(ece, 0.0) << m;
+    EXPECT_LE(ece, 1.0) << m;
+    EXPECT_GT(cal[m]["neither"]["n"].get<int>(), 0) << m;
+  }
+  // The head never predicts "neither", so its neither ECE is the held-out
+  // share of neither answers, which the three-way fit models.
+  EXPECT_LT(cal["three_way"]["neither"]["ece"].get<double>(), cal["head"]["neither"]["ece"].get<double>());
+  ASSERT_TRUE(j["questions"].contains("voi_three_way"));
+  ASSERT_TRUE(j["questions"].contains("voi_squared"));
+  ASSERT_TRUE(j["questions"].contains("answer_oracle"));
+  // Asking everybody the same category is one of the rules the oracle bounds.
+  ASSERT_EQ(j["questions"]["same_first_question_for_everybody"].size(), 7u);
+  for (const auto& it : j["questions"]["same_first_question_for_everybody"].items())
+    EXPECT_GE(it.value()["rmse"].get<double>(), oracle1 - 1e-12) << it.key();
   ASSERT_FALSE(j["memory"]["curve"].empty());
   EXPECT_EQ(j["memory"]["curve"][0]["hit_rate"].get<double>(), 0.0);  // nothing remembered yet
   const auto& budget = j["ask_budget"]["curve"];

@@ -269,6 +269,60 @@ TEST_F(GraceToyTest, WhatifAsksOnlyWhatIsNotAnswered) {
   EXPECT_TRUE(Whatif(*grace_, Matrix::Constant(1, 9, 3.0f), known.row(0)).empty());
 }
 
+// Calibrated answer probabilities and the squared criterion: a category
+// whose question is nearly always answered "neither" is worth little
+// whatever its answers would do, and the squared criterion ranks by
+// sum_a p_a MSE(s_a - s_now).
+TEST_F(GraceToyTest, WhatifWeighsAnswersByTheirCalibratedProbabilities) {
+  const Matrix llm = Matrix::Constant(1, kSlots, 3.2f);
+  const Eigen::RowVectorXf unknown = Eigen::RowVectorXf::Constant(core::kCategoryCount, 0.5f);
+  const AskedMask none{};
+  // The old entry point and the options with the head's rule agree exactly.
+  const WhatifResult old_rule = WhatifScene(*grace_, llm.row(0), unknown, none, 0.02);
+  WhatifOptions head;
+  const WhatifResult with_options = WhatifScene(*grace_, llm.row(0), unknown, none, head);
+  ASSERT_EQ(old_rule.questions.size(), 7u);
+  for (size_t k = 0; k < 7; ++k) {
+    EXPECT_EQ(old_rule.questions[k].category, with_options.questions[k].category);
+    EXPECT_EQ(old_rule.questions[k].expected_change, with_options.questions[k].expected_change);
+    EXPECT_EQ(old_rule.questions[k].p_neither, 0.0);
+  }
+  ASSERT_EQ(old_rule.questions[0].category, core::Category::kHumanState);
+  // Three outcomes equally likely for every category but human_state, which
+  // is (almost) never named.
+  AnswerCalibration cal;
+  cal.method = AnswerCalibrationMethod::kThreeWay;
+  cal.w_positive[0] = {-20, 0, 0};
+  cal.w_negative[0] = {-20, 0, 0};
+  for (WhatifOptions o : {WhatifOptions{0.02, &cal, VoiCriterion::kExpectedChange},
+                          WhatifOptions{0.02, &cal, VoiCriterion::kExpectedSquaredChange}}) {
+    const WhatifResult r = WhatifScene(*grace_, llm.row(0), unknown, none, o);
+    ASSERT_EQ(r.questions.size(), 7u);
+    EXPECT_EQ(r.questions.back().category, core::Category::kHumanState);
+    EXPECT_GT(r.questions.back().p_neither, 0.999);
+    for (size_t k = 0; k < r.questions.size(); ++k) {
+      const WhatifQuestion& q = r.questions[k];
+      double change = 0, squared = 0;
+      for (const WhatifAnswer& a : q.answers) {
+        const double ms = static_cast<double>((a.scores - r.current).squaredNorm()) / kSlots;
+        change += a.probability * std::sqrt(ms);
+        squared += a.probability * ms;
+      }
+      EXPECT_NEAR(q.expected_change, change, 1e-9);
+      EXPECT_NEAR(q.expected_squared_change, squared, 1e-9);
+      EXPECT_NEAR(q.answers[0].probability + q.answers[1].probability + q.p_neither, 1.0, 1e-9);
+      if (k > 0) {
+        const WhatifQuestion& prev = r.questions[k - 1];
+        if (o.criterion == VoiCriterion::kExpectedSquaredChange) {
+          EXPECT_GE(prev.expected_squared_change, q.expected_squared_change);
+        } else {
+          EXPECT_GE(prev.expected_change, q.expected_change);
+        }
+      }
+    }
+  }
+}
+
 TEST(GraceModelLoadTest, Errors) {
   EXPECT_EQ(GraceModel::Load("/nonexistent/model.json").status().code(), StatusCode::kNotFound);
   EXPECT_EQ(GraceModel::FromJson({{"format", "other"}}).status().code(), StatusCode::kDataLoss);
