@@ -14,6 +14,7 @@
 #include "common/api/convert.h"
 #include "common/data/twin.h"
 #include "grace/v1/llm.grpc.pb.h"
+#include "tests/common/core/time_scale.h"
 #include "tests/services/llm/fake_openai_server.h"
 #include "tools/grace/client/process.h"
 #include "tests/services/llm/process_util.h"
@@ -154,8 +155,14 @@ TEST_F(SlowBackendTest, CancelledCallStopsItsBackendRequest) {
   ctx.TryCancel();
   caller.join();
   EXPECT_EQ(status.error_code(), grpc::StatusCode::CANCELLED) << status.error_message();
-  ASSERT_TRUE(WaitFor([&] { return backend_.abandoned() == 1; }, std::chrono::seconds(2))) << llm_->Log();
-  EXPECT_LT(MsSince(cancelled_at), 1000);
+  // Upper bounds, scaled under the sanitizers (tests/common/core/time_scale.h):
+  // under TSan with ctest -j2 on a loaded machine the close took over 2 s
+  // once, with no report, while the same test alone passed twice. Still far
+  // below the fake server's 30 s, which an uncancelled request would wait.
+  ASSERT_TRUE(WaitFor([&] { return backend_.abandoned() == 1; },
+                      std::chrono::milliseconds(static_cast<int>(test_time::ScaledMs(2000)))))
+      << llm_->Log();
+  EXPECT_LT(MsSince(cancelled_at), test_time::ScaledMs(1000));
   RecordProperty("backend_saw_close_after_cancel_ms", static_cast<int>(MsSince(cancelled_at)));
   EXPECT_EQ(backend_.requests(), before + 1);  // not retried
   ExpectNothingLeftBehind();
