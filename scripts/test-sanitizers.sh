@@ -124,10 +124,12 @@ tsan_tests=(
   gate_service_test llm_service_test llm_process_test autoencoder_service_test
   orchestrator_service_test orchestrator_ask_rate_test
   integration_routes_test integration_resilience_test integration_mannersdb_routes_test
-  integration_limits_test integration_interactive_test
+  integration_limits_test integration_interactive_test integration_cancellation_test integration_overload_test
 )
 # Not here: integration_soak_test (its criterion is resident memory, and
-# TSan's shadow memory grows with what the process touches).
+# TSan's shadow memory grows with what the process touches), and
+# integration_security_test (a Python script, no binary label to select it
+# by; the TLS reload it drives is in rpc_transport_security_test).
 
 run_tsan() {
   local build=${GRACE_TSAN_BUILD_DIR:-$repo/build-tsan}
