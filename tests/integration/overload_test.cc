@@ -61,10 +61,11 @@ TEST(Overload, TwiceCapacityRefusesFastAndServesTheRest) {
   // At once, not after a queue: generous for a shared 2-core machine.
   EXPECT_LT(r.refused_p99_ms, 1000);
   const int64_t rss = client::ResidentBytes((*stack)->orchestrator().pid());
-#if !defined(__SANITIZE_ADDRESS__)
+#if !defined(__SANITIZE_ADDRESS__) && !defined(GRACE_TSAN)
   // Not under ASan, whose shadow memory and quarantine (freed blocks held
   // back) are most of the resident memory there (about 460 MiB after this
-  // run): the bound would measure the sanitizer, as in limits_test.
+  // run): the bound would measure the sanitizer, as in limits_test. Nor
+  // under TSan (its shadow memory: 216 MiB after this run, the TSan suite).
   EXPECT_LT(rss, 100 << 20) << "orchestrator RSS " << rss / (1 << 20) << " MiB";
 #endif
   RecordProperty("served_p99_over_unloaded_p99", std::to_string(report->p99_ratio));

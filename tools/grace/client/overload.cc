@@ -11,6 +11,7 @@
 
 #include "common/rpc/channel.h"
 #include "common/rpc/metrics.h"
+#include "common/rpc/tsan_handover.h"
 #include "grace/v1/orchestrator.grpc.pb.h"
 
 namespace grace::client {
@@ -64,6 +65,11 @@ Outcome OpenLoop(const std::shared_ptr<grpc::Channel>& channel, const OverloadOp
       ++outstanding;
       ++out.sent;
       call->reader = stub->AsyncAssess(&call->ctx, o.load.pool[next++ % o.load.pool.size()], &cq);
+      // The call goes to the completion queue as its tag; the loop below
+      // reads it (scheduled, status) once cq returns the tag, which gRPC
+      // orders after this Finish inside its uninstrumented queue (TSan saw
+      // the write of `scheduled` here and its read there as a race).
+      rpc::tsan::HandOver(call, rpc::tsan::Edge::kStart);
       call->reader->Finish(&call->response, &call->status, call);
     }
     sender_done = true;
@@ -77,6 +83,7 @@ Outcome OpenLoop(const std::shared_ptr<grpc::Channel>& channel, const OverloadOp
     const auto r = cq.AsyncNext(&tag, &ok, wait_until);
     if (r == grpc::CompletionQueue::GOT_EVENT) {
       std::unique_ptr<Call> call(static_cast<Call*>(tag));
+      rpc::tsan::TakeOver(call.get(), rpc::tsan::Edge::kStart);
       const double ms = std::chrono::duration<double, std::milli>(Clock::now() - call->scheduled).count();
       const grpc::Status& s = call->status;
       if (s.ok()) {
