@@ -69,12 +69,13 @@ TEST(Limits, ThreeMillionEmptyRequestsFailFastAndTheProcessStaysSmall) {
   EXPECT_LT(took_ms, test_time::ScaledMs(1000)) << took_ms << " ms";
   const int64_t rss = client::ResidentBytes((*orch)->pid());
   EXPECT_GT(rss, 0);
-#if !defined(__SANITIZE_ADDRESS__)
+#if !defined(__SANITIZE_ADDRESS__) && !defined(GRACE_TSAN)
   // Not under ASan: there resident memory is mostly ASan's own (shadow
   // memory, the quarantine that holds freed blocks back), about 200 MiB
   // here, so the bound would measure the sanitizer (the soak test is left
   // out of the ASan suite for the same reason). The refusal and its speed
-  // are still checked there.
+  // are still checked there. Nor under TSan, for its shadow memory (137 MiB
+  // in one of three runs of the TSan suite, under 100 MiB in the others).
   EXPECT_LT(rss, 100 << 20) << "orchestrator RSS " << rss / (1 << 20) << " MiB";
 #endif
   std::cout << "probe: " << s.error_code() << " after " << std::chrono::duration<double, std::milli>(took).count()
