@@ -43,7 +43,8 @@ asan_ci_fuzz_replays=(autoencoder_artifact gate_artifact l2_record mannersdb_csv
 # time do not fit CI's hour beside the rest (README "Proof of robustness").
 tsan_ci_tests=(rpc_test rpc_transport_security_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test
   llm_redis_cache_test llm_prompt_key_memo_test llm_labeller_test llm_prompt_test llm_openai_backend_test
-  gate_service_test llm_service_test autoencoder_service_test orchestrator_service_test orchestrator_ask_rate_test)
+  gate_service_test llm_service_test autoencoder_service_test orchestrator_service_test orchestrator_ask_rate_test
+  integration_resilience_test integration_cancellation_test integration_overload_test)
 
 # Tests' wall-clock upper bounds are multiplied by this under the sanitizers
 # (tests/common/core/time_scale.h): the same code runs several times slower
@@ -124,10 +125,12 @@ tsan_tests=(
   gate_service_test llm_service_test llm_process_test autoencoder_service_test
   orchestrator_service_test orchestrator_ask_rate_test
   integration_routes_test integration_resilience_test integration_mannersdb_routes_test
-  integration_limits_test integration_interactive_test
+  integration_limits_test integration_interactive_test integration_cancellation_test integration_overload_test
 )
 # Not here: integration_soak_test (its criterion is resident memory, and
-# TSan's shadow memory grows with what the process touches).
+# TSan's shadow memory grows with what the process touches), and
+# integration_security_test (a Python script, no binary label to select it
+# by; the TLS reload it drives is in rpc_transport_security_test).
 
 run_tsan() {
   local build=${GRACE_TSAN_BUILD_DIR:-$repo/build-tsan}
