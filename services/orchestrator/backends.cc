@@ -74,7 +74,9 @@ Backends::InFlight::~InFlight() {
   if (--backends_->in_flight_ == 0) backends_->in_flight_cv_.notify_all();
 }
 
-Backends::~Backends() {
+Backends::~Backends() { Quiesce(); }
+
+void Backends::Quiesce() {
   // A bounded wait would let late callbacks touch freed stubs; an unbounded
   // one could hang on a slow backend. Cancelling every call still in flight
   // makes each complete promptly, so waiting for all of them is both safe

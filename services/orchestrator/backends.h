@@ -81,9 +81,14 @@ class Backends {
     Backends* backends_;
     bool registered_ = false;
   };
-  // True once ~Backends has begun: new calls fail at once instead of
-  // starting on channels about to go.
+  // True once Quiesce (or ~Backends) has begun: new calls fail at once
+  // instead of starting on channels about to go.
   bool shutting_down() const { return shutting_down_.load(std::memory_order_acquire); }
+  // Cancels every call still registered and waits until no backend call is
+  // in flight; from then on new calls fail at once. Idempotent. The owner
+  // of what the callbacks use besides Backends (the orchestrator service's
+  // assessor and preference memory) calls it before destroying those.
+  void Quiesce();
   ~Backends();
 
  private:

@@ -120,6 +120,10 @@ OrchestratorService::OrchestratorService(std::unique_ptr<Backends> backends, Ass
   SetMessageAllocatorFor_AssessBatch(&batch_messages_);
 }
 
+OrchestratorService::~OrchestratorService() {
+  if (backends_) backends_->Quiesce();
+}
+
 grpc::ServerUnaryReactor* OrchestratorService::Assess(grpc::CallbackServerContext* context,
                                                       const grace::v1::AssessRequest* request,
                                                       grace::v1::AssessResponse* response) {

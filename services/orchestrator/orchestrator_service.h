@@ -26,6 +26,12 @@ class OrchestratorService final : public grace::v1::OrchestratorService::Callbac
   // memory off (InteractionOptions defaults).
   OrchestratorService(std::unique_ptr<Backends> backends, AssessOptions options, prometheus::Registry* registry,
                       std::unique_ptr<Interaction> interaction = nullptr);
+  // Waits for every backend call's callback before the members go: a
+  // callback that arrives after its client's call ended (at shutdown) still
+  // uses the assessor and the interaction's memory (ThreadSanitizer saw one
+  // in Interaction::Recall against ~RedisClient), and the members are
+  // destroyed before backends_, which alone used to wait.
+  ~OrchestratorService() override;
 
   grpc::ServerUnaryReactor* Assess(grpc::CallbackServerContext* context, const grace::v1::AssessRequest* request,
                                    grace::v1::AssessResponse* response) override;

@@ -38,7 +38,9 @@ TEST(Overload, TwiceCapacityRefusesFastAndServesTheRest) {
   spec.orchestrator_args = {"--max-inflight", std::to_string(limit)};
   auto stack = StartStack(f, dir, spec);
   ASSERT_TRUE(stack.ok()) << stack.status().ToString();
-  if (apart) ASSERT_TRUE(client::PinThisProcess(std::vector<int>(cpus.begin() + 1, cpus.end())).ok());
+  if (apart) {
+    ASSERT_TRUE(client::PinThisProcess(std::vector<int>(cpus.begin() + 1, cpus.end())).ok());
+  }
   client::OverloadOptions o;
   o.load.target = (*stack)->orchestrator().address();
   o.load.pool = FixtureScenes(f, 200);
@@ -71,7 +73,9 @@ TEST(Overload, TwiceCapacityRefusesFastAndServesTheRest) {
   RecordProperty("served_p99_over_unloaded_p99", std::to_string(report->p99_ratio));
   std::cout << "orchestrator RSS after overload: " << rss / 1024 << " KiB; --max-inflight " << limit
             << (apart ? ", services and load generator on separate CPUs\n" : ", one CPU for all\n");
-  if (apart) EXPECT_TRUE(client::PinThisProcess(cpus).ok());
+  if (apart) {
+    EXPECT_TRUE(client::PinThisProcess(cpus).ok());
+  }
 }
 
 }  // namespace

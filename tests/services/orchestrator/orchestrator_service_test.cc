@@ -69,6 +69,30 @@ class OrchestratorTest : public ::testing::Test {
     return prometheus::TextSerializer().Serialize(registry_->Collect());
   }
 
+  // Backends on the fake servers with one Classify in flight that the gate
+  // (delay 20 s) has received; its callback stores the code and sets done.
+  std::unique_ptr<Backends> BackendsWithASlowClassify(std::atomic<int>* code, std::atomic<bool>* done) {
+    gate_.delay_ms = 20000;
+    BackendTargets targets;
+    targets.gate = gate_server_->target();
+    targets.llm = llm_server_->target();
+    targets.autoencoder = ae_server_->target();
+    auto backends = Backends::Create(targets, nullptr);
+    EXPECT_TRUE(backends.ok()) << backends.status().message();
+    if (!backends.ok()) return nullptr;
+    auto call = std::make_shared<BackendCall<GateClassify>>();
+    *call->request.add_scenes() = testing::MakeScene("slow");
+    Invoke(**backends, std::chrono::system_clock::now() + 30s, call, [code, done](auto& answered) {
+      *code = static_cast<int>(answered.code);
+      *done = true;
+    });
+    call.reset();
+    const auto until = std::chrono::steady_clock::now() + 5s;
+    while (gate_.classify_calls == 0 && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(1ms);
+    EXPECT_EQ(gate_.classify_calls, 1);
+    return std::move(*backends);
+  }
+
   grpc::Status Assess(const AssessRequest& req, AssessResponse* resp, std::chrono::milliseconds deadline = 5s) {
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + deadline);
@@ -593,31 +617,44 @@ TEST_F(OrchestratorTest, CancellingBusyStreamsLeavesTheServerHealthy) {
 // touch the freed stubs; now it cancels what is in flight and waits for it,
 // which is quick.
 TEST_F(OrchestratorTest, DestroyingBackendsCancelsCallsInFlightAndWaitsForThem) {
-  gate_.delay_ms = 20000;
-  BackendTargets targets;
-  targets.gate = gate_server_->target();
-  targets.llm = llm_server_->target();
-  targets.autoencoder = ae_server_->target();
-  auto backends = Backends::Create(targets, nullptr);
-  ASSERT_TRUE(backends.ok());
   std::atomic<bool> done{false};
   std::atomic<int> code{-1};
-  auto call = std::make_shared<BackendCall<GateClassify>>();
-  *call->request.add_scenes() = testing::MakeScene("slow");
-  Invoke(**backends, std::chrono::system_clock::now() + 30s, call, [&](auto& answered) {
-    code = static_cast<int>(answered.code);
-    done = true;
-  });
-  call.reset();
-  const auto until = std::chrono::steady_clock::now() + 5s;
-  while (gate_.classify_calls == 0 && std::chrono::steady_clock::now() < until) std::this_thread::sleep_for(1ms);
-  ASSERT_EQ(gate_.classify_calls, 1);
+  auto backends = BackendsWithASlowClassify(&code, &done);
+  ASSERT_TRUE(backends);
   const auto begin = std::chrono::steady_clock::now();
-  backends->reset();
+  backends.reset();
   const auto took = std::chrono::steady_clock::now() - begin;
   EXPECT_TRUE(done) << "~Backends returned with the callback still to run";
   EXPECT_EQ(code, static_cast<int>(grpc::StatusCode::CANCELLED));
   EXPECT_LT(took, 2s);
+  gate_.delay_ms = 0;
+}
+
+// What ~OrchestratorService calls before its assessor and memory go: the
+// call in flight is cancelled and its callback has run when Quiesce returns;
+// a call started after it fails at once without reaching the backend, and a
+// second Quiesce (the one in ~Backends) returns at once.
+TEST_F(OrchestratorTest, QuiesceWaitsForCallbacksAndRefusesNewCalls) {
+  std::atomic<bool> done{false};
+  std::atomic<int> code{-1};
+  auto backends = BackendsWithASlowClassify(&code, &done);
+  ASSERT_TRUE(backends);
+  backends->Quiesce();
+  EXPECT_TRUE(done) << "Quiesce returned with the callback still to run";
+  EXPECT_EQ(code, static_cast<int>(grpc::StatusCode::CANCELLED));
+  EXPECT_TRUE(backends->shutting_down());
+
+  std::atomic<int> late_code{-1};
+  auto late = std::make_shared<BackendCall<GateClassify>>();
+  *late->request.add_scenes() = testing::MakeScene("late");
+  Invoke(*backends, std::chrono::system_clock::now() + 30s, late,
+         [&](auto& answered) { late_code = static_cast<int>(answered.code); });
+  late.reset();
+  EXPECT_EQ(late_code, static_cast<int>(grpc::StatusCode::UNAVAILABLE));
+  EXPECT_EQ(gate_.classify_calls, 1);  // never sent
+  const auto begin = std::chrono::steady_clock::now();
+  backends.reset();
+  EXPECT_LT(std::chrono::steady_clock::now() - begin, 1s);
   gate_.delay_ms = 0;
 }
 
