@@ -44,7 +44,7 @@ asan_ci_fuzz_replays=(autoencoder_artifact gate_artifact l2_record mannersdb_csv
 tsan_ci_tests=(rpc_test rpc_transport_security_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test
   llm_redis_cache_test llm_prompt_key_memo_test llm_labeller_test llm_prompt_test llm_openai_backend_test
   gate_service_test llm_service_test autoencoder_service_test orchestrator_service_test orchestrator_ask_rate_test
-  integration_resilience_test integration_cancellation_test integration_overload_test)
+  integration_resilience_test integration_cancellation_test integration_overload_test integration_interactive_test)
 
 # Tests' wall-clock upper bounds are multiplied by this under the sanitizers
 # (tests/common/core/time_scale.h): the same code runs several times slower
