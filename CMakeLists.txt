@@ -46,6 +46,10 @@ endif()
 if(GRACE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # The ASan build compiles with clang or gcc (scripts/test-sanitizers.sh
+  # picks clang); only gcc defines __SANITIZE_ADDRESS__, so code that must
+  # know (the tests' resident-memory bounds) keys on this.
+  add_compile_definitions(GRACE_ASAN=1)
 endif()
 if(GRACE_TSAN)
   # -U__SANITIZE_THREAD__: Debian's libprotobuf was built without TSan, and

@@ -1,14 +1,12 @@
 #!/usr/bin/env bash
 # The sanitizer suites (README "Proof of robustness"), run by .ci/run after
 # scripts/test.sh.
-#   bash scripts/test-sanitizers.sh [asan|tsan|all|ci|ci-asan|ci-tsan]     (default all)
-# ci: both suites, each on its CI subset below (asan_ci_tests, tsan_ci_tests):
-#     the binaries whose full run under the sanitizer has been seen free of
-#     reports, so that CI stays green and inside its hour (README "Proof of
-#     robustness" says what is left out and why). asan/tsan/all: everything.
-# ci-asan, ci-tsan: one suite on its CI subset.
+#   bash scripts/test-sanitizers.sh [build|test] [asan|tsan|all]    (default: both phases, all)
+# build / test: only that phase (.ci/run builds in the background while the
+# tests before run, then tests; without a phase, each suite builds then tests).
 # asan: AddressSanitizer + UBSan build in build-asan (GRACE_ASAN_BUILD_DIR),
-#       the whole ctest suite minus the exclusions below.
+#       clang by default (below), the whole ctest suite minus the exclusions
+#       below.
 # tsan: ThreadSanitizer build in build-tsan (GRACE_TSAN_BUILD_DIR) of only
 #       the concurrent parts (common/llm, common/rpc, the services, the
 #       orchestrator, the integration tests) and their tests.
@@ -20,31 +18,10 @@
 # planted defect that must be caught, named in the report.
 set -euo pipefail
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+phase=both
+case "${1:-}" in build|test) phase=$1; shift ;; esac
 what=${1:-all}
-case "$what" in asan|tsan|all|ci|ci-asan|ci-tsan) ;; *) echo "usage: $0 [asan|tsan|all|ci|ci-asan|ci-tsan]" >&2; exit 2 ;; esac
-scope=full
-case "$what" in ci*) scope=ci ;; esac
-
-# The CI subsets, by test binary (see the usage above). Grow them as full
-# runs of more binaries come out clean.
-asan_ci_tests=(core_test rpc_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test llm_prompt_test
-  llm_prompt_key_memo_test llm_labeller_test llm_redis_cache_test llm_openai_backend_test llm_cache_key_test
-  api_test api_convert_test data_csv_test data_test security_test security_redaction_test memory_test
-  store_spec_test gate_service_test autoencoder_service_test llm_service_test orchestrator_service_test
-  orchestrator_ask_rate_test cpu_affinity_test data_llm_results_test data_sim_llm_test ml_rbf_kernel_test nn_layers_test
-  ml_gate_test rpc_transport_security_test grace_model_test score_cv_test)
-# The fuzz corpus replays (ctest label fuzz) join the ASan CI subset: every
-# committed corpus goes through its parser under ASan + UBSan on each
-# submission (11 compiles on libraries the subset builds anyway).
-asan_ci_fuzz_replays=(autoencoder_artifact gate_artifact l2_record mannersdb_csv openai_chat openai_completions
-  own_csv own_jsonl proto_request replay)
-# The whole suite under ASan (`asan`: the 27 integration tests, eval, batch,
-# twin, interactive, llm_process) has run clean, but its cold build and test
-# time do not fit CI's hour beside the rest (README "Proof of robustness").
-tsan_ci_tests=(rpc_test rpc_transport_security_test llm_worker_pool_test llm_rate_limiter_test llm_cache_test
-  llm_redis_cache_test llm_prompt_key_memo_test llm_labeller_test llm_prompt_test llm_openai_backend_test
-  gate_service_test llm_service_test autoencoder_service_test orchestrator_service_test orchestrator_ask_rate_test
-  integration_resilience_test integration_cancellation_test integration_overload_test integration_interactive_test)
+case "$what" in asan|tsan|all) ;; *) echo "usage: $0 [build|test] [asan|tsan|all]" >&2; exit 2 ;; esac
 
 # Tests' wall-clock upper bounds are multiplied by this under the sanitizers
 # (tests/common/core/time_scale.h): the same code runs several times slower
@@ -76,28 +53,34 @@ check_logs() {
   echo "$name: no sanitizer report"
 }
 
-run_asan() {
-  local build=${GRACE_ASAN_BUILD_DIR:-$repo/build-asan}
+asan_build=${GRACE_ASAN_BUILD_DIR:-$repo/build-asan}
+tsan_build=${GRACE_TSAN_BUILD_DIR:-$repo/build-tsan}
+
+build_asan() {
   local t0=$SECONDS
-  # Benchmarks are not tests: not built.
-  local targets="" select=()
-  if [ "$scope" = ci ]; then
-    targets="${asan_ci_tests[*]} sanitizer_canary_uaf"
-    local f
-    for f in "${asan_ci_fuzz_replays[@]}"; do targets+=" fuzz_${f}_replay"; done
-    select=(-L "$(label_pattern "${asan_ci_tests[@]}" fuzz)")
-  fi
-  GRACE_BUILD_DIR=$build GRACE_CMAKE_ARGS="-DGRACE_SANITIZE=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
-    GRACE_BUILD_TARGETS="$targets" bash "$repo/scripts/setup.sh" || return 1
-  echo "asan: build took $((SECONDS - t0)) s"
+  # Benchmarks are not tests: not built (GRACE_BENCHMARKS=OFF).
+  # clang when it is installed (.ci/packages.txt has it, for the fuzz
+  # targets): this build's cold compile is CI's longest step, and gcc's UBSan
+  # doubles it. Five of the heaviest sources at -O1 -g1, CPU seconds: gcc
+  # -fsanitize=address,undefined 160, gcc address alone 75, clang
+  # address,undefined 92. GRACE_ASAN_CXX picks another compiler.
+  local cxx=${GRACE_ASAN_CXX:-}
+  if [ -z "$cxx" ]; then cxx=$(command -v clang++ || command -v c++); fi
+  GRACE_BUILD_DIR=$asan_build GRACE_CMAKE_ARGS="-DCMAKE_CXX_COMPILER=$cxx -DGRACE_SANITIZE=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
+    bash "$repo/scripts/setup.sh" || return 1
+  echo "asan: build with $cxx took $((SECONDS - t0)) s"
+}
+
+test_asan() {
+  local build=$asan_build
   local logs=$build/sanitizer-logs
   rm -rf "$logs" && mkdir -p "$logs"
   # Excluded, with why:
   #   deploy_flags: checks that each runtime image installs the libraries the
   #     binaries load (ldd); sanitized binaries load libasan/libubsan, which
   #     no image has, by design. It runs in the normal suite.
-  #   label containers: the podman compose stack, not part of any ctest run
-  #     in CI (ctest -LE containers there too).
+  #   label containers: the podman compose stack, whose images are made from
+  #     the normal build's binaries; it runs in the normal suite.
   #   Soak.*: its pass criterion is resident memory, which ASan's quarantine
   #     (freed memory held back to catch use-after-free) makes grow by design.
   local exclude='^deploy_flags$|^Soak\.'
@@ -105,10 +88,14 @@ run_asan() {
   local t1=$SECONDS rc=0
   (
     cd "$build"
-    export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:log_path=$logs/asan:detect_stack_use_after_return=0${GRACE_ASAN_OPTIONS:+:$GRACE_ASAN_OPTIONS}"
-    export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_path=$logs/ubsan"
+    # One log_path for both: clang links ASan and UBSan as one runtime, which
+    # reads its common flags from both variables (UBSAN_OPTIONS last), so
+    # ASan's reports would go to UBSan's path anyway. The report names its
+    # sanitizer.
+    export ASAN_OPTIONS="halt_on_error=1:detect_leaks=1:abort_on_error=0:log_path=$logs/report:detect_stack_use_after_return=0${GRACE_ASAN_OPTIONS:+:$GRACE_ASAN_OPTIONS}"
+    export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1:log_path=$logs/report"
     export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
-    ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -LE containers -E "$exclude" "${select[@]}"
+    ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -LE containers -E "$exclude"
   ) || rc=1
   echo "asan: tests took $((SECONDS - t1)) s"
   check_canary_registered "$build" asan sanitizer_canary_asan || rc=1
@@ -132,21 +119,22 @@ tsan_tests=(
 # integration_security_test (a Python script, no binary label to select it
 # by; the TLS reload it drives is in rpc_transport_security_test).
 
-run_tsan() {
-  local build=${GRACE_TSAN_BUILD_DIR:-$repo/build-tsan}
+build_tsan() {
   local t0=$SECONDS
   # Only what those tests need (the integration tests depend on the service
   # binaries and `grace`), the canary and the protobuf header check.
-  local tests=("${tsan_tests[@]}")
-  [ "$scope" = ci ] && tests=("${tsan_ci_tests[@]}")
-  GRACE_BUILD_DIR=$build GRACE_CMAKE_ARGS="-DGRACE_TSAN=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
-    GRACE_BUILD_TARGETS="${tests[*]} sanitizer_canary_race sanitizer_canary_handler_race sanitizer_protobuf_map_abi" \
+  GRACE_BUILD_DIR=$tsan_build GRACE_CMAKE_ARGS="-DGRACE_TSAN=ON -DGRACE_BENCHMARKS=OFF ${GRACE_CMAKE_ARGS:-}" \
+    GRACE_BUILD_TARGETS="${tsan_tests[*]} sanitizer_canary_race sanitizer_canary_handler_race sanitizer_protobuf_map_abi" \
     bash "$repo/scripts/setup.sh" || return 1
   echo "tsan: build took $((SECONDS - t0)) s"
+}
+
+test_tsan() {
+  local build=$tsan_build
   local logs=$build/sanitizer-logs
   rm -rf "$logs" && mkdir -p "$logs"
   local labels
-  labels=$(label_pattern "${tests[@]}")
+  labels=$(label_pattern "${tsan_tests[@]}")
   # errexit does not apply inside a function called with ||: keep the codes.
   local t1=$SECONDS rc=0
   (
@@ -173,7 +161,17 @@ run_tsan() {
   return $rc
 }
 
+# One suite's phases: a failed build skips its tests.
+run() {
+  local suite=$1
+  case "$phase" in
+    build) "build_$suite" ;;
+    test) "test_$suite" ;;
+    both) "build_$suite" && "test_$suite" ;;
+  esac
+}
+
 status=0
-case "$what" in asan|all|ci|ci-asan) run_asan || status=1 ;; esac
-case "$what" in tsan|all|ci|ci-tsan) run_tsan || status=1 ;; esac
+case "$what" in asan|all) run asan || status=1 ;; esac
+case "$what" in tsan|all) run tsan || status=1 ;; esac
 exit $status

@@ -69,7 +69,7 @@ TEST(Limits, ThreeMillionEmptyRequestsFailFastAndTheProcessStaysSmall) {
   EXPECT_LT(took_ms, test_time::ScaledMs(1000)) << took_ms << " ms";
   const int64_t rss = client::ResidentBytes((*orch)->pid());
   EXPECT_GT(rss, 0);
-#if !defined(__SANITIZE_ADDRESS__) && !defined(GRACE_TSAN)
+#if !defined(GRACE_ASAN) && !defined(GRACE_TSAN)
   // Not under ASan: there resident memory is mostly ASan's own (shadow
   // memory, the quarantine that holds freed blocks back), about 200 MiB
   // here, so the bound would measure the sanitizer (the soak test is left

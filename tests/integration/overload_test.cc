@@ -63,7 +63,7 @@ TEST(Overload, TwiceCapacityRefusesFastAndServesTheRest) {
   // At once, not after a queue: generous for a shared 2-core machine.
   EXPECT_LT(r.refused_p99_ms, 1000);
   const int64_t rss = client::ResidentBytes((*stack)->orchestrator().pid());
-#if !defined(__SANITIZE_ADDRESS__) && !defined(GRACE_TSAN)
+#if !defined(GRACE_ASAN) && !defined(GRACE_TSAN)
   // Not under ASan, whose shadow memory and quarantine (freed blocks held
   // back) are most of the resident memory there (about 460 MiB after this
   // run): the bound would measure the sanitizer, as in limits_test. Nor

@@ -11,9 +11,10 @@ if(GRACE_SANITIZE)
            COMMAND sh ${check} $<TARGET_FILE:sanitizer_canary_uaf> "AddressSanitizer: heap-use-after-free"
                    PlantedUseAfterFree)
   # The report must reach the test's output (not the suite's log_path files,
-  # which the suite requires to stay empty).
+  # which the suite requires to stay empty). Both variables: clang's combined
+  # ASan + UBSan runtime takes log_path from UBSAN_OPTIONS too.
   set_tests_properties(sanitizer_canary_asan PROPERTIES TIMEOUT 60 LABELS sanitizer_canary
-                       ENVIRONMENT "ASAN_OPTIONS=halt_on_error=1:detect_leaks=1")
+                       ENVIRONMENT "ASAN_OPTIONS=halt_on_error=1:detect_leaks=1;UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
 endif()
 if(GRACE_TSAN)
   add_executable(sanitizer_canary_race canary_race.cc)
