@@ -107,7 +107,7 @@ test_asan() {
 # each GoogleTest test with its binary's name).
 tsan_tests=(
   llm_openai_backend_test llm_cache_test llm_labeller_test llm_prompt_key_memo_test llm_worker_pool_test
-  llm_redis_cache_test llm_rate_limiter_test
+  llm_redis_cache_test llm_rate_limiter_test llm_prompt_test
   rpc_test rpc_transport_security_test
   gate_service_test llm_service_test llm_process_test autoencoder_service_test
   orchestrator_service_test orchestrator_ask_rate_test
