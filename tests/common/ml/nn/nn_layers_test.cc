@@ -495,5 +495,35 @@ TEST(DenseInfer, ColumnsDoNotDependOnTheirNeighbours) {
   }
 }
 
+// The AVX2 inference product is, element by element, the chain its
+// contract names (kernels::DenseForwardPerColumn): acc = 0, acc = fma(W(r,
+// k), x(k, j), acc) for k in order, acc + b(r), here in scalar std::fma
+// (one rounding each, as a lane's FMA), bit for bit. Row counts cover the
+// 32- and 8-row blocks and every leftover count 1..7 (lanes across columns),
+// column counts every partial group of 8 and of 32 columns.
+TEST(DenseKernelsTest, Avx2PerColumnIsTheScalarFmaChainBitForBit) {
+  if (!kernels::UseAvx2()) GTEST_SKIP() << "dense kernels: " << kernels::Active();
+  Rng rng(23);
+  for (int out : {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 15, 16, 17, 31, 33, 39, 41}) {
+    for (int in : {1, 7, 64}) {
+      for (int n : {1, 2, 7, 8, 9, 31, 32, 33, 70}) {
+        const Matrix w = RandomMatrix(out, in, rng), x = RandomMatrix(in, n, rng);
+        const Vector b = RandomMatrix(out, 1, rng);
+        Matrix y = Matrix::Constant(out, n, -7.0f);
+        kernels::avx2::DenseForwardPerColumn(w.data(), b.data(), x.data(), y.data(), out, in, n);
+        int wrong = 0;
+        for (int j = 0; j < n; ++j) {
+          for (int r = 0; r < out; ++r) {
+            float acc = 0.0f;
+            for (int k = 0; k < in; ++k) acc = std::fma(w(r, k), x(k, j), acc);
+            if (y(r, j) != acc + b(r)) ++wrong;
+          }
+        }
+        EXPECT_EQ(wrong, 0) << out << "x" << in << " n " << n;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace grace::ml::nn
