@@ -269,6 +269,71 @@ TEST_F(GraceToyTest, WhatifAsksOnlyWhatIsNotAnswered) {
   EXPECT_TRUE(Whatif(*grace_, Matrix::Constant(1, 9, 3.0f), known.row(0)).empty());
 }
 
+// Whatif runs all scenes' rows as one correction: every scene's current
+// scores, answer scores, probabilities and expected changes are the bits
+// one correction per scene gives (WhatifScene; the kernel is position
+// independent), at every batch size and place, for scenes with 0..7 open
+// categories. And WhatifScene is the correction of its hand-built rows.
+TEST_F(GraceToyTest, WhatifOfABatchIsBitIdenticalToOneSceneAtATime) {
+  const Toy t = MakeToy(41, 17);
+  Matrix known = t.labels;
+  for (int c = 0; c < core::kCategoryCount; ++c) known(0, c) = 0.5f;  // all 7 open: 15 rows
+  for (int c = 0; c < core::kCategoryCount; ++c) known(1, c) = 0.0f;  // none open: 1 row
+  std::vector<WhatifResult> alone;
+  for (Eigen::Index i = 0; i < t.llm.rows(); ++i) {
+    AskedMask asked;
+    for (int c = 0; c < core::kCategoryCount; ++c) asked[static_cast<size_t>(c)] = IsAnswered(known(i, c));
+    alone.push_back(WhatifScene(*grace_, t.llm.row(i), known.row(i), asked));
+    ASSERT_EQ(alone.back().current.size(), kSlots);
+  }
+  // Scene 0 by hand: row 0 what is known, then yes / no per category.
+  {
+    Matrix scores = t.llm.row(0).replicate(15, 1), labels = known.row(0).replicate(15, 1);
+    for (int c = 0; c < core::kCategoryCount; ++c) {
+      const int yes = core::QuestionFor(static_cast<core::Category>(c)).yes_pole;
+      labels(1 + 2 * c, c) = static_cast<float>(core::EncodeLabel(yes));
+      labels(2 + 2 * c, c) = static_cast<float>(core::EncodeLabel(-yes));
+    }
+    const auto out = grace_->Correct(scores, labels);
+    ASSERT_EQ(out.scores.rows(), 15);
+    EXPECT_TRUE((alone[0].current.array() == out.scores.row(0).array()).all());
+    ASSERT_EQ(alone[0].questions.size(), 7u);
+    for (const WhatifQuestion& q : alone[0].questions) {
+      const int c = static_cast<int>(q.category);
+      for (int a = 0; a < 2; ++a) {
+        EXPECT_TRUE((q.answers[static_cast<size_t>(a)].scores.array() == out.scores.row(1 + 2 * c + a).array()).all())
+            << "category " << c << " answer " << a;
+      }
+    }
+  }
+  EXPECT_TRUE(alone[1].questions.empty());
+  for (Eigen::Index n : {1, 2, 3, 7, 16, 41}) {
+    for (Eigen::Index start = 0; start + n <= t.llm.rows(); start += n) {
+      const auto batch = Whatif(*grace_, t.llm.middleRows(start, n), known.middleRows(start, n));
+      ASSERT_EQ(batch.size(), static_cast<size_t>(n));
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const WhatifResult& a = alone[static_cast<size_t>(start + i)];
+        const WhatifResult& b = batch[static_cast<size_t>(i)];
+        const std::string where = "n " + std::to_string(n) + " scene " + std::to_string(start + i);
+        EXPECT_TRUE((a.current.array() == b.current.array()).all()) << where;
+        ASSERT_EQ(a.questions.size(), b.questions.size()) << where;
+        for (size_t k = 0; k < a.questions.size(); ++k) {
+          const WhatifQuestion &qa = a.questions[k], &qb = b.questions[k];
+          EXPECT_EQ(qa.category, qb.category) << where;
+          EXPECT_EQ(qa.expected_change, qb.expected_change) << where;
+          EXPECT_EQ(qa.expected_squared_change, qb.expected_squared_change) << where;
+          EXPECT_EQ(qa.p_neither, qb.p_neither) << where;
+          for (size_t x = 0; x < 2; ++x) {
+            EXPECT_EQ(qa.answers[x].pole, qb.answers[x].pole) << where;
+            EXPECT_EQ(qa.answers[x].probability, qb.answers[x].probability) << where;
+            EXPECT_TRUE((qa.answers[x].scores.array() == qb.answers[x].scores.array()).all()) << where << " k " << k;
+          }
+        }
+      }
+    }
+  }
+}
+
 // Calibrated answer probabilities and the squared criterion: a category
 // whose question is nearly always answered "neither" is worth little
 // whatever its answers would do, and the squared criterion ranks by
