@@ -3,6 +3,7 @@
 #include "common/store/store_spec.h"
 
 #include <chrono>
+#include <cstdint>
 #include <set>
 
 #include <spdlog/spdlog.h>
@@ -28,6 +29,21 @@ int64_t NowUnixMs() {
 // Keeps the scores of the actions the item asked for, in its order.
 void KeepActions(const std::vector<core::Action>& actions,
                  google::protobuf::RepeatedPtrField<grace::v1::ActionScore>* scores) {
+  // Most items ask for every action in the autoencoder's order: when the
+  // scores already are the actions in order, each a distinct action, the
+  // loop below would rebuild the same list; skip its copies (two message
+  // allocations per score, the orchestrator's largest cost on this path).
+  if (scores->size() == static_cast<int>(actions.size())) {
+    uint64_t seen = 0;
+    bool same = true;
+    for (int i = 0; same && i < scores->size(); ++i) {
+      const int a = static_cast<int>(scores->Get(i).action());
+      same = a >= 0 && a < 64 && (seen & (uint64_t{1} << a)) == 0 &&
+             scores->Get(i).action() == api::ActionToProto(actions[static_cast<size_t>(i)]);
+      if (same) seen |= uint64_t{1} << a;
+    }
+    if (same) return;
+  }
   google::protobuf::RepeatedPtrField<grace::v1::ActionScore> kept;
   for (core::Action a : actions) {
     const auto proto = api::ActionToProto(a);
