@@ -506,7 +506,7 @@ TEST(DenseKernelsTest, Avx2PerColumnIsTheScalarFmaChainBitForBit) {
   Rng rng(23);
   for (int out : {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 15, 16, 17, 31, 33, 39, 41}) {
     for (int in : {1, 7, 64}) {
-      for (int n : {1, 2, 7, 8, 9, 31, 32, 33, 70}) {
+      for (int n : {1, 2, 7, 8, 9, 20, 31, 32, 33, 70}) {
         const Matrix w = RandomMatrix(out, in, rng), x = RandomMatrix(in, n, rng);
         const Vector b = RandomMatrix(out, 1, rng);
         Matrix y = Matrix::Constant(out, n, -7.0f);
