@@ -116,34 +116,43 @@ std::vector<WhatifResult> Whatif(const GraceModel& model, const Eigen::MatrixXf&
   }
   const Eigen::Index n = llm_scores.rows();
   if (n == 0) return {};
-  // All scenes' rows in one correction (a scene's rows are consecutive):
-  // the inference kernel gives every row the same bits at any place in any
-  // batch (nn::kernels::DenseForwardPerColumn), so this answers exactly what
-  // one pass per scene did, without a pass's fixed cost per scene.
-  std::vector<std::vector<core::Category>> open(static_cast<size_t>(n));
-  std::vector<Eigen::Index> first(static_cast<size_t>(n));
-  Eigen::Index total = 0;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    AskedMask asked;
-    for (int c = 0; c < core::kCategoryCount; ++c) asked[static_cast<size_t>(c)] = IsAnswered(known(i, c));
-    open[static_cast<size_t>(i)] = OpenCategories(asked);
-    first[static_cast<size_t>(i)] = total;
-    total += 1 + 2 * static_cast<Eigen::Index>(open[static_cast<size_t>(i)].size());
-  }
-  Eigen::MatrixXf scores(total, llm_scores.cols()), labels(total, known.cols());
-  for (Eigen::Index i = 0; i < n; ++i) {
-    FillRows(llm_scores.row(i), known.row(i), open[static_cast<size_t>(i)], first[static_cast<size_t>(i)], &scores,
-             &labels);
-  }
-  const GraceModel::Output out = model.Correct(scores, labels);
-  if (out.scores.rows() != total) return {};
   WhatifOptions options;
   options.min_probability = min_probability;
   std::vector<WhatifResult> results;
   results.reserve(static_cast<size_t>(n));
-  for (Eigen::Index i = 0; i < n; ++i) {
-    results.push_back(
-        ReadResult(model, out, first[static_cast<size_t>(i)], total, open[static_cast<size_t>(i)], options));
+  // Scenes' rows run together, kWhatifScenesPerPass scenes (at most 15 rows
+  // each) to a correction: the inference kernel gives every row the same
+  // bits at any place in any batch (nn::kernels::DenseForwardPerColumn), so
+  // this answers exactly what one pass per scene did, without a pass's fixed
+  // cost per scene; the cap bounds the activations (a 10,000-item request in
+  // one pass would be 150,000 rows of every hidden layer, hundreds of MB).
+  std::vector<std::vector<core::Category>> open;
+  std::vector<Eigen::Index> first;
+  for (Eigen::Index begin = 0; begin < n; begin += kWhatifScenesPerPass) {
+    const Eigen::Index count = std::min<Eigen::Index>(kWhatifScenesPerPass, n - begin);
+    open.assign(static_cast<size_t>(count), {});
+    first.assign(static_cast<size_t>(count), 0);
+    Eigen::Index total = 0;
+    for (Eigen::Index i = 0; i < count; ++i) {
+      AskedMask asked;
+      for (int c = 0; c < core::kCategoryCount; ++c) {
+        asked[static_cast<size_t>(c)] = IsAnswered(known(begin + i, c));
+      }
+      open[static_cast<size_t>(i)] = OpenCategories(asked);
+      first[static_cast<size_t>(i)] = total;
+      total += 1 + 2 * static_cast<Eigen::Index>(open[static_cast<size_t>(i)].size());
+    }
+    Eigen::MatrixXf scores(total, llm_scores.cols()), labels(total, known.cols());
+    for (Eigen::Index i = 0; i < count; ++i) {
+      FillRows(llm_scores.row(begin + i), known.row(begin + i), open[static_cast<size_t>(i)],
+               first[static_cast<size_t>(i)], &scores, &labels);
+    }
+    const GraceModel::Output out = model.Correct(scores, labels);
+    if (out.scores.rows() != total) return {};
+    for (Eigen::Index i = 0; i < count; ++i) {
+      results.push_back(
+          ReadResult(model, out, first[static_cast<size_t>(i)], total, open[static_cast<size_t>(i)], options));
+    }
   }
   return results;
 }

@@ -60,15 +60,16 @@ struct WhatifResult {
 bool IsAnswered(double label);
 
 // llm_scores: rows x model.slot_count() in 1..5; known: rows x 7 encoded
-// labels (0.5 = not answered). Per scene one forward pass of 1 + 2 x
-// (unanswered categories) <= 15 rows through the correction path (c0).
-// All scenes' rows run as one batch; the inference kernel gives a row the
-// same bits at any place in any batch, so a scene's questions do not depend
-// on its neighbours and equal WhatifScene's for it.
+// labels (0.5 = not answered). Per scene 1 + 2 x (unanswered categories)
+// <= 15 rows through the correction path (c0), kWhatifScenesPerPass scenes'
+// rows to a pass; the inference kernel gives a row the same bits at any
+// place in any batch, so a scene's questions do not depend on its
+// neighbours and equal WhatifScene's for it.
 // Answer probabilities come from the explanation head of the current pass:
 // P(+1) = E'_c, clamped to [min_probability, 1 - min_probability]; a model
 // without an explanation head gives 0.5 each. Empty when a column count is
 // wrong.
+inline constexpr long kWhatifScenesPerPass = 64;
 std::vector<WhatifResult> Whatif(const GraceModel& model, const Eigen::MatrixXf& llm_scores,
                                  const Eigen::MatrixXf& known, double min_probability = 0.02);
 

@@ -273,9 +273,10 @@ TEST_F(GraceToyTest, WhatifAsksOnlyWhatIsNotAnswered) {
 // scores, answer scores, probabilities and expected changes are the bits
 // one correction per scene gives (WhatifScene; the kernel is position
 // independent), at every batch size and place, for scenes with 0..7 open
-// categories. And WhatifScene is the correction of its hand-built rows.
+// categories, across the kWhatifScenesPerPass boundary. And WhatifScene is
+// the correction of its hand-built rows.
 TEST_F(GraceToyTest, WhatifOfABatchIsBitIdenticalToOneSceneAtATime) {
-  const Toy t = MakeToy(41, 17);
+  const Toy t = MakeToy(static_cast<int>(kWhatifScenesPerPass) + 41, 17);
   Matrix known = t.labels;
   for (int c = 0; c < core::kCategoryCount; ++c) known(0, c) = 0.5f;  // all 7 open: 15 rows
   for (int c = 0; c < core::kCategoryCount; ++c) known(1, c) = 0.0f;  // none open: 1 row
@@ -307,7 +308,8 @@ TEST_F(GraceToyTest, WhatifOfABatchIsBitIdenticalToOneSceneAtATime) {
     }
   }
   EXPECT_TRUE(alone[1].questions.empty());
-  for (Eigen::Index n : {1, 2, 3, 7, 16, 41}) {
+  for (Eigen::Index n : {Eigen::Index{1}, Eigen::Index{2}, Eigen::Index{3}, Eigen::Index{7}, Eigen::Index{16},
+                         Eigen::Index{41}, Eigen::Index{kWhatifScenesPerPass + 41}}) {
     for (Eigen::Index start = 0; start + n <= t.llm.rows(); start += n) {
       const auto batch = Whatif(*grace_, t.llm.middleRows(start, n), known.middleRows(start, n));
       ASSERT_EQ(batch.size(), static_cast<size_t>(n));
