@@ -42,9 +42,17 @@ check_canary_registered() {
   fi
 }
 
-# Fails when a report file exists; prints the reports.
+# Fails when a report file exists; prints the reports. TSan's files go
+# through tests/sanitizer/triage_tsan.py, which lets one exact third-party
+# shape through (gRPC's tag dispatch against gRPC's own write whose stack TSan
+# could not restore, so tsan.supp cannot name it) and fails on anything else.
 check_logs() {
   local logs=$1 name=$2
+  if [ "$name" = tsan ] && compgen -G "$logs/*" >/dev/null; then
+    python3 "$supp/triage_tsan.py" "$logs"/* || { echo "$name: unexplained sanitizer reports (above)" >&2; return 1; }
+    echo "$name: only the known gRPC tag-dispatch report (triage_tsan.py)"
+    return 0
+  fi
   if compgen -G "$logs/*" >/dev/null; then
     echo "$name: sanitizer reports written (the suite fails even where ctest passed):" >&2
     for f in "$logs"/*; do echo "== $f" >&2; head -60 "$f" >&2; done
@@ -146,7 +154,12 @@ test_tsan() {
     # thread, default 128K): tsan.supp's entries name gRPC's frames in the
     # earlier access's stack too (often an object built long before), and a
     # stack TSan failed to restore matches nothing.
-    export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:history_size=7:ignore_noninstrumented_modules=1:suppressions=$supp/tsan.supp:log_path=$logs/tsan${GRACE_TSAN_OPTIONS:+:$GRACE_TSAN_OPTIONS}"
+    # halt_on_error=0 and exitcode=0: a report does not end the process;
+    # the suite judges the report files afterwards (check_logs), so the one
+    # known gRPC shape that tsan.supp cannot match (an earlier stack TSan
+    # could not restore) does not fail a test, and every other report fails
+    # the suite.
+    export TSAN_OPTIONS="halt_on_error=0:exitcode=0:second_deadlock_stack=1:history_size=7:ignore_noninstrumented_modules=1:suppressions=$supp/tsan.supp:log_path=$logs/tsan${GRACE_TSAN_OPTIONS:+:$GRACE_TSAN_OPTIONS}"
     ctest --output-on-failure -j "${GRACE_TEST_JOBS:-2}" -L "$labels" ${GRACE_TSAN_CTEST_ARGS:-}
   ) || rc=1
   echo "tsan: tests took $((SECONDS - t1)) s"

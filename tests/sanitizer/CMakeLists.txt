@@ -53,3 +53,21 @@ if(GRACE_TSAN)
   add_test(NAME sanitizer_protobuf_map_abi COMMAND sanitizer_protobuf_map_abi)
   set_tests_properties(sanitizer_protobuf_map_abi PROPERTIES TIMEOUT 60 LABELS sanitizer_canary)
 endif()
+
+# The TSan suite's report triage (triage_tsan.py) on saved reports: the one
+# known gRPC shape passes, and the same report with the earlier stack
+# restored, a project frame on top or memory gRPC did not allocate fails.
+# In every build (Python only), labelled so the TSan suite runs it too.
+find_program(GRACE_PYTHON3 python3)
+if(GRACE_PYTHON3)
+  set(triage ${CMAKE_CURRENT_SOURCE_DIR}/triage_tsan.py)
+  set(samples ${CMAKE_CURRENT_SOURCE_DIR}/triage_samples)
+  add_test(NAME sanitizer_triage_known COMMAND ${GRACE_PYTHON3} ${triage} ${samples}/known_tag_dispatch.txt)
+  foreach(sample restored_earlier_stack project_frame_on_top not_grpc_memory)
+    add_test(NAME sanitizer_triage_${sample} COMMAND ${GRACE_PYTHON3} ${triage} ${samples}/${sample}.txt)
+    # Its verdict, not only a non-zero exit (a crash of the script would be one).
+    set_tests_properties(sanitizer_triage_${sample} PROPERTIES PASS_REGULAR_EXPRESSION "UNEXPLAINED report")
+  endforeach()
+  set_tests_properties(sanitizer_triage_known sanitizer_triage_restored_earlier_stack sanitizer_triage_project_frame_on_top
+                       sanitizer_triage_not_grpc_memory PROPERTIES LABELS sanitizer_canary TIMEOUT 30)
+endif()
