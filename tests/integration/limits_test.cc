@@ -162,7 +162,8 @@ TEST(Limits, MaxInflightRefusesAtOnceBeyondTheLimit) {
     if (results[i].error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) {
       ++refused;
       EXPECT_NE(results[i].error_message().find("--max-inflight"), std::string::npos) << results[i].error_message();
-      EXPECT_LT(ms[i], 300) << "a refusal must be at once, not after a queue";
+      // 300 ms, scaled under the sanitizers (TSan once took 310 ms).
+      EXPECT_LT(ms[i], test_time::ScaledMs(300)) << "a refusal must be at once, not after a queue";
     }
   }
   EXPECT_EQ(refused, kCalls - 2);
